@@ -4,6 +4,7 @@ add_library(mh_core STATIC
   body_model.cpp
   math.cpp
   params.cpp
+  playback_clock.cpp
   posture.cpp
   stats.cpp
   tracker.cpp

@@ -1,6 +1,6 @@
 find_package(SQLite3 REQUIRED)
 mh_add_test(record_test
-  SOURCES take_format_test.cpp recorder_test.cpp legacy_mmh_test.cpp export_test.cpp playback_clock_test.cpp
+  SOURCES take_format_test.cpp recorder_test.cpp legacy_mmh_test.cpp export_test.cpp
   LIBS mh_record mh_tracker_bvh SQLite::SQLite3)
 # The CLI commands: compiled here as long as mh_app does not list record_commands.cpp itself.
 get_target_property(mh_app_sources mh_app SOURCES)

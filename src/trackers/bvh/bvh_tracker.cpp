@@ -1,10 +1,10 @@
 #include "trackers/bvh/bvh_tracker.hpp"
 
-#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <memory>
 
+#include "core/playback_clock.hpp"
 #include "core/registry.hpp"
 #include "trackers/bvh/bvh_mapping.hpp"
 #include "trackers/bvh/bvh_parser.hpp"
@@ -19,15 +19,6 @@ using core::ParamSpec;
 using core::ParamType;
 using nlohmann::json;
 
-constexpr double kMinSpeed = 0.01, kMaxSpeed = 100.0;
-// Longest sleep between command checks, so pause/seek apply promptly even at slow rates.
-constexpr auto kCommandPoll = std::chrono::milliseconds(50);
-// Longest interval between repeats of the held frame while paused (hub timeout is 0.5 s).
-constexpr double kPausedRepeatS = 0.1;
-// Behind schedule by more than this (a stalled machine, a debugger): restart the schedule
-// from now instead of bursting the backlog.
-constexpr auto kMaxLag = std::chrono::milliseconds(250);
-
 std::vector<ParamSpec> param_specs() {
   std::vector<std::string> tables = {"auto"};
   for (const auto& t : table_ids()) tables.push_back(t);
@@ -39,7 +30,8 @@ std::vector<ParamSpec> param_specs() {
        "metres per file unit; 0 = guess from the figure's height (m, cm, mm, inches, CMU units), else 0.01", "m",
        0.0, 1000.0},
       {"loop", ParamType::Bool, true, "start again after the last frame; otherwise the tracker finishes"},
-      {"speed", ParamType::Double, 1.0, "playback speed factor", "", kMinSpeed, kMaxSpeed},
+      {"speed", ParamType::Double, 1.0, "playback speed factor", "", core::kMinPlaybackSpeed,
+       core::kMaxPlaybackSpeed},
       {"start_time", ParamType::Double, 0.0, "position in the file to start playing from", "s", 0.0, std::nullopt},
       {"mapping", ParamType::StringMap, json::object(),
        "BVH joint name -> hub joint name (e.g. {\"LeftWrist\" = \"HAND_L\"}, or \"NONE\" to ignore a joint); "
@@ -73,7 +65,8 @@ std::string resolve_path(const std::string& file, const core::FactoryEnv& env) {
   throw ConfigError("file", "BVH file '" + file + "' not found (looked for " + where + ")");
 }
 
-class BvhTracker final : public core::Tracker {
+// The tracker is its own playback timeline: frame k at k * frame_time.
+class BvhTracker final : public core::Tracker, private core::PlaybackSource {
  public:
   BvhTracker(const core::Params& params, const core::FactoryEnv& env) {
     path_ = resolve_path(params.get<std::string>("file"), env);
@@ -107,16 +100,17 @@ class BvhTracker final : public core::Tracker {
     scale_ = opt.scale;
     builder_ = std::make_unique<SkeletonBuilder>(*motion_, mapping_, opt);
 
-    frame_ns_ = motion_->frame_time * 1e9;
+    frame_time_ = motion_->frame_time;
     const double start = params.get<double>("start_time");
     const auto start_frame = static_cast<std::int64_t>(std::floor(start / motion_->frame_time + 1e-6));
     if (start_frame >= static_cast<std::int64_t>(motion_->frame_count))
       throw ConfigError("start_time", "start_time " + std::to_string(start) + " s is beyond the end of '" + path_ +
                                           "' (" + std::to_string(motion_->duration()) + " s)");
-    position_.store(static_cast<std::uint64_t>(start_frame));
-    seek_.store(start_frame);
-    loop_.store(params.get<bool>("loop"));
-    speed_.store(params.get<double>("speed"));
+    core::PlaybackSettings ps;
+    ps.loop = params.get<bool>("loop");
+    ps.speed = params.get<double>("speed");
+    ps.position_s = time_s(static_cast<std::size_t>(start_frame));  // frame-exact
+    clock_ = std::make_unique<core::PlaybackClock>(ps, 0.0, time_s(motion_->frame_count));
     skeleton_id_ = params.get<std::uint64_t>("skeleton_id");
 
     for (std::size_t j = 0; j < core::kJointCount; ++j)
@@ -124,96 +118,23 @@ class BvhTracker final : public core::Tracker {
   }
 
   void run(core::TrackerContext& ctx) override {
-    using Clock = core::Clock;
     if (!warning_.empty()) ctx.log().warn("{}", warning_);
-    const std::size_t frames = motion_->frame_count;
-    // Started again after playing to the end once: begin at the start (unless seeked since).
-    if (finished_.exchange(false) && seek_.load() < 0) position_.store(0);
-    std::size_t k = position_.load();  // next frame to publish
-    std::size_t held = k;              // frame repeated while paused
-    double speed = speed_.load();
-    Clock::time_point anchor = Clock::now();
-    std::size_t anchor_k = k;
-    bool was_paused = false;
-    Clock::time_point next_repeat{};
-    auto due = [&](std::size_t frame) {
-      const double ns = (static_cast<double>(frame) - static_cast<double>(anchor_k)) * frame_ns_ / speed;
-      return anchor + std::chrono::nanoseconds(static_cast<std::int64_t>(ns));
-    };
-
-    while (!ctx.stop_requested()) {
-      const std::int64_t seek = seek_.exchange(-1);
-      if (seek >= 0) {
-        k = held = static_cast<std::size_t>(seek);
-        position_.store(k, std::memory_order_relaxed);
-        anchor = Clock::now();
-        anchor_k = k;
-        next_repeat = anchor;
-      }
-      if (const double s = speed_.load(std::memory_order_relaxed); s != speed) {
-        anchor = due(k);  // keep the next frame's due time; later frames follow the new rate
-        anchor_k = k;
-        speed = s;
-      }
-      const auto now = Clock::now();
-      if (paused_.load(std::memory_order_relaxed)) {
-        if (!was_paused) {
-          was_paused = true;
-          next_repeat = now;
-        }
-        if (now >= next_repeat) {
-          publish(ctx, held);
-          next_repeat = now + std::chrono::nanoseconds(
-                                  static_cast<std::int64_t>(std::min(frame_ns_ / speed, kPausedRepeatS * 1e9)));
-        }
-        ctx.sleep_until(std::min(next_repeat, now + kCommandPoll));
-        continue;
-      }
-      if (was_paused) {
-        was_paused = false;
-        anchor = now;
-        anchor_k = k;
-      }
-      const auto t = due(k);
-      if (t > now) {
-        ctx.sleep_until(std::min(t, now + kCommandPoll));
-        continue;
-      }
-      if (now - t > kMaxLag) {
-        anchor = now;
-        anchor_k = k;
-      }
-      publish(ctx, k);
-      held = k;
-      position_.store(k, std::memory_order_relaxed);
-      if (++k >= frames) {
-        if (!loop_.load(std::memory_order_relaxed)) {
-          finished_.store(true);
-          return;
-        }
-        anchor = due(frames);  // frame 0 again, one frame period after the last
-        anchor_k = 0;
-        k = 0;
-        loops_.fetch_add(1, std::memory_order_relaxed);
-      }
-    }
+    core::run_playback(ctx, *clock_, *this);
   }
 
   json info() const override {
-    const std::uint64_t pos = position_.load(std::memory_order_relaxed);
+    const core::PlaybackClock::Now now = clock_->now(core::now_ns());
+    const std::size_t frame = core::frame_at(*this, now.time_s);
     json mapping = json::object();
     for (std::size_t j = 0; j < core::kJointCount; ++j)
       mapping[std::string(core::kJoints[j].name)] = builder_->derivation()[j];
     json j = {{"file", path_},
               {"frames", motion_->frame_count},
               {"frame_time", motion_->frame_time},
-              {"duration", motion_->duration()},
-              {"frame", pos},
-              {"position", static_cast<double>(pos) * motion_->frame_time},
-              {"paused", paused_.load(std::memory_order_relaxed)},
-              {"speed", speed_.load(std::memory_order_relaxed)},
-              {"loop", loop_.load(std::memory_order_relaxed)},
-              {"loops", loops_.load(std::memory_order_relaxed)},
+              {"frame", frame},
+              {"position", time_s(frame)},
+              {"loops", now.laps},
+              {"playback", core::playback_status(*clock_)},
               {"joints_mapped", joints_mapped_},
               {"table", mapping_.table},
               {"scale", scale_},
@@ -226,66 +147,19 @@ class BvhTracker final : public core::Tracker {
   }
 
   bool command(const std::string& name, const json& args, std::string& error) override {
-    auto number = [&](const char* key, double& out) {
-      if (!args.is_object() || !args.contains(key) || !args.at(key).is_number()) return false;
-      out = args.at(key).get<double>();
-      return std::isfinite(out);
-    };
-    if (name == "pause" || name == "resume") {
-      paused_.store(name == "pause");
-      return true;
-    }
-    if (name == "seek") {
-      double v = 0;
-      std::int64_t frame = -1;
-      if (number("frame", v)) {
-        if (v != std::floor(v) || v < 0 || v >= static_cast<double>(motion_->frame_count)) {
-          error = "seek: frame must be an integer 0.." + std::to_string(motion_->frame_count - 1);
-          return false;
-        }
-        frame = static_cast<std::int64_t>(v);
-      } else if (number("time", v)) {
-        if (v < 0 || v >= motion_->duration()) {
-          error = "seek: time must be within 0.." + std::to_string(motion_->duration()) + " s";
-          return false;
-        }
-        frame = std::min(static_cast<std::int64_t>(std::floor(v / motion_->frame_time + 1e-6)),
-                         static_cast<std::int64_t>(motion_->frame_count) - 1);
-      } else {
-        error = "seek: expected {\"time\": seconds} or {\"frame\": index}";
-        return false;
-      }
-      seek_.store(frame);
-      position_.store(static_cast<std::uint64_t>(frame), std::memory_order_relaxed);
-      return true;
-    }
-    if (name == "speed") {
-      double v = 0;
-      if (!number("value", v) || v < kMinSpeed || v > kMaxSpeed) {
-        error = "speed: expected {\"value\": x} with x in 0.01..100";
-        return false;
-      }
-      speed_.store(v);
-      return true;
-    }
-    if (name == "loop") {
-      if (!args.is_object() || !args.contains("value") || !args.at("value").is_boolean()) {
-        error = "loop: expected {\"value\": true|false}";
-        return false;
-      }
-      loop_.store(args.at("value").get<bool>());
-      return true;
-    }
-    error = "unknown command '" + name + "' (known: pause, resume, seek, speed, loop)";
-    return false;
+    return core::apply_playback_command(*clock_, name, args, this, error);
   }
 
  private:
-  void publish(core::TrackerContext& ctx, std::size_t frame) {
+  // core::PlaybackSource
+  std::size_t count() const override { return motion_->frame_count; }
+  double time_s(std::size_t frame) const override { return static_cast<double>(frame) * frame_time_; }
+  double interval_s() const override { return frame_time_; }
+  void publish(core::TrackerContext& ctx, std::size_t frame) override {
     core::Frame* f = ctx.begin_frame();
     if (!f) return;  // hub behind: counted as dropped by the context
     f->sequence = frame;
-    f->source_time_ns = static_cast<std::int64_t>(std::llround(static_cast<double>(frame) * frame_ns_));
+    f->source_time_ns = static_cast<std::int64_t>(std::llround(time_s(frame) * 1e9));
     core::Skeleton* s = f->add_skeleton();
     s->source_id = skeleton_id_;
     builder_->build(frame, *s);
@@ -299,18 +173,12 @@ class BvhTracker final : public core::Tracker {
   std::unique_ptr<SkeletonBuilder> builder_;  // used by the run() thread only
   std::string rest_pose_, scale_source_, warning_;
   double scale_ = 1.0;
-  double frame_ns_ = 0;
+  double frame_time_ = 0;
   std::uint64_t skeleton_id_ = 0;
   int joints_mapped_ = 0;
 
-  // Shared between command()/info() and run().
-  std::atomic<bool> paused_{false};
-  std::atomic<bool> loop_{true};
-  std::atomic<double> speed_{1.0};
-  std::atomic<std::int64_t> seek_{-1};
-  std::atomic<std::uint64_t> position_{0};
-  std::atomic<std::uint64_t> loops_{0};
-  std::atomic<bool> finished_{false};
+  // Shared between command()/info() (any thread) and run(): lock-free for run().
+  std::unique_ptr<core::PlaybackClock> clock_;
 };
 
 }  // namespace

@@ -1,9 +1,9 @@
 #include "trackers/take/take_tracker.hpp"
 
-#include <algorithm>
 #include <atomic>
-#include <cmath>
+#include <filesystem>
 
+#include "core/playback_clock.hpp"
 #include "core/registry.hpp"
 #include "record/playback.hpp"
 
@@ -14,10 +14,6 @@ using core::ParamType;
 using record::FrameKind;
 
 namespace {
-
-constexpr std::int64_t kMaxSleepNs = 20'000'000;      // commands take effect within 20 ms
-constexpr std::int64_t kPausedRepeatNs = 100'000'000;  // keep-alive while paused
-constexpr double kCatchUpS = 0.25;  // further behind than this (a stall): jump, do not burst
 
 std::vector<ParamSpec> param_specs() {
   return {
@@ -31,7 +27,7 @@ std::vector<ParamSpec> param_specs() {
                       "hub's recorded output (hub space; give this tracker an identity transform)",
        .choices = {"raw", "output"}},
       {.key = "speed", .type = ParamType::Double, .default_value = 1.0, .description = "Playback speed factor",
-       .min = 0.01, .max = 100},
+       .min = core::kMinPlaybackSpeed, .max = core::kMaxPlaybackSpeed},
       {.key = "loop", .type = ParamType::Bool, .default_value = false, .description = "Start again after the range end"},
       {.key = "start", .type = ParamType::Double, .default_value = 0.0,
        .description = "Range start, seconds from the take start (0 = the first frame)", .unit = "s", .min = 0},
@@ -53,131 +49,52 @@ class TakeTracker : public core::Tracker {
     if (!stream) throw std::runtime_error(file_ + ": the take has no " + std::string(record::name(kind_)) +
                                           " frames of tracker " + std::to_string(id));
     stream_.store(stream, std::memory_order_release);
-    const auto& frames = stream->frames;
-    auto& clock = session_->clock();
-    clock.start_once(core::now_ns());
-
-    std::uint64_t epoch = ~std::uint64_t{0};
-    std::size_t cursor = 0;          // next frame to publish
-    std::int64_t last_publish_ns = 0;
-    std::ptrdiff_t last = -1;        // last published frame
-    auto first_after = [&](double t) {
-      return static_cast<std::size_t>(std::upper_bound(frames.begin(), frames.end(), t,
-                                                       [](double v, const record::StreamFrame& f) { return v < f.time_s; }) -
-                                      frames.begin());
-    };
-    while (!ctx.stop_requested()) {
-      const std::int64_t now = core::now_ns();
-      const auto n = clock.now(now);
-      position_s_.store(n.time_s, std::memory_order_relaxed);
-      if (n.epoch != epoch) {
-        // Started, sought, or looped: show the pose at the new time at once.
-        epoch = n.epoch;
-        cursor = first_after(n.time_s);
-        if (cursor > 0 && frames[cursor - 1].time_s >= clock.range_start() - 1e-9) {
-          publish(ctx, *stream, cursor - 1);
-          last = static_cast<std::ptrdiff_t>(cursor - 1);
-          last_publish_ns = now;
-        } else if (n.paused && cursor < frames.size()) {
-          // Paused before the range's first frame: show that frame rather than nothing.
-          publish(ctx, *stream, cursor);
-          last = static_cast<std::ptrdiff_t>(cursor++);
-          last_publish_ns = now;
-        }
-      } else {
-        const std::size_t due_end = first_after(n.time_s);
-        if (due_end > cursor) {
-          if (n.time_s - frames[cursor].time_s > kCatchUpS) cursor = due_end - 1;
-          for (; cursor < due_end; ++cursor) publish(ctx, *stream, cursor);
-          last = static_cast<std::ptrdiff_t>(due_end - 1);
-          last_publish_ns = now;
-        } else if (n.paused && last >= 0 && now - last_publish_ns >= kPausedRepeatNs) {
-          publish(ctx, *stream, static_cast<std::size_t>(last));
-          last_publish_ns = now;
-        }
-      }
-      if (n.ended) return;  // not looping and past the range end: the tracker is Finished
-      std::int64_t wake = now + kMaxSleepNs;
-      if (!n.paused && cursor < frames.size()) wake = std::min(wake, clock.steady_at(frames[cursor].time_s, now));
-      if (!ctx.sleep_until(core::to_time_point(std::max(wake, now + 200'000)))) break;
-    }
+    StreamPlayback source(*stream, this);
+    core::run_playback(ctx, session_->clock(), source);
   }
 
   nlohmann::json info() const override {
-    auto& clock = session_->clock();
-    const auto n = clock.now(core::now_ns());
     const auto& ti = session_->info();
     const record::Stream* s = stream_.load(std::memory_order_acquire);
     nlohmann::json j = {{"file", file_},
                         {"format", ti.format},
                         {"kind", std::string(record::name(kind_))},
-                        {"position_s", n.time_s},
-                        {"range_s", {clock.range_start(), clock.range_end()}},
-                        {"duration_s", ti.duration_s},
-                        {"paused", n.paused},
-                        {"ended", n.ended},
-                        {"speed", clock.speed()},
-                        {"loop", clock.loop()},
+                        {"playback", core::playback_status(session_->clock())},
                         {"published", published_.load(std::memory_order_relaxed)}};
     if (s) j["frames"] = s->frames.size();
     if (ti.recovered()) j["recovered"] = ti.recovery_note();
     return j;
   }
 
+  // Any take tracker of the file may take the command: the clock is the session's. A frame
+  // index is this tracker's (its stream's, before run(): the configured tracker's, else the
+  // first tracker's for a legacy file).
   bool command(const std::string& name, const nlohmann::json& args, std::string& error) override {
-    auto& clock = session_->clock();
-    const std::int64_t now = core::now_ns();
-    auto number = [&](const char* key, double& out) {
-      if (!args.is_object() || !args.contains(key) || !args[key].is_number()) {
-        error = "'" + name + "' needs {\"" + key + "\": number}";
-        return false;
-      }
-      out = args[key].get<double>();
-      if (!std::isfinite(out)) {
-        error = std::string(key) + " must be finite";
-        return false;
-      }
-      return true;
-    };
-    if (name == "pause") return clock.pause(now), true;
-    if (name == "resume" || name == "play") return clock.resume(now), true;
-    if (name == "seek") {
-      double v = 0;
-      if (args.is_object() && args.contains("frame")) {
-        if (!number("frame", v)) return false;
-        const record::Stream* s = stream_.load(std::memory_order_acquire);
-        if (!s) s = session_->stream(tracker_ >= 0 ? static_cast<core::TrackerId>(tracker_) : 0);
-        if (!s || s->frames.empty()) return error = "no frames to seek in", false;
-        if (v < 0 || v >= static_cast<double>(s->frames.size()))
-          return error = "frame must be 0.." + std::to_string(s->frames.size() - 1), false;
-        clock.seek(s->frames[static_cast<std::size_t>(v)].time_s, now);
-        return true;
-      }
-      if (!number("time", v)) {
-        error = "'seek' needs {\"time\": seconds} or {\"frame\": index}";
-        return false;
-      }
-      clock.seek(v, now);
-      return true;
-    }
-    if (name == "speed") {
-      double v = 0;
-      if (!number("value", v)) return false;
-      if (v < 0.01 || v > 100) return error = "speed must be 0.01..100", false;
-      clock.set_speed(v, now);
-      return true;
-    }
-    if (name == "loop") {
-      if (!args.is_object() || !args.contains("value") || !args["value"].is_boolean())
-        return error = "'loop' needs {\"value\": true|false}", false;
-      clock.set_loop(args["value"].get<bool>(), now);
-      return true;
-    }
-    error = "unknown command '" + name + "' (pause, resume, seek, speed, loop)";
-    return false;
+    const record::Stream* s = stream_.load(std::memory_order_acquire);
+    if (!s) s = session_->stream(tracker_ >= 0 ? static_cast<core::TrackerId>(tracker_) : 0);
+    if (!s) return core::apply_playback_command(session_->clock(), name, args, nullptr, error);
+    const StreamPlayback frames(*s, nullptr);
+    return core::apply_playback_command(session_->clock(), name, args, &frames, error);
   }
 
  private:
+  // One recorded stream as the playback loop's timeline; publishes through `owner` (nullptr
+  // when it only resolves frame indexes for a command).
+  class StreamPlayback final : public core::PlaybackSource {
+   public:
+    StreamPlayback(const record::Stream& s, TakeTracker* owner)
+        : stream_(s), interval_s_(owner ? s.frame_interval_s() : 0), owner_(owner) {}
+    std::size_t count() const override { return stream_.frames.size(); }
+    double time_s(std::size_t i) const override { return stream_.frames[i].time_s; }
+    double interval_s() const override { return interval_s_; }
+    void publish(core::TrackerContext& ctx, std::size_t i) override { owner_->publish(ctx, stream_, i); }
+
+   private:
+    const record::Stream& stream_;
+    double interval_s_;  // computed once: frame_interval_s() sorts
+    TakeTracker* owner_;
+  };
+
   void publish(core::TrackerContext& ctx, const record::Stream& s, std::size_t i) {
     core::Frame* f = ctx.begin_frame();
     if (!f) return;  // hub behind: counted as dropped by the context
@@ -201,7 +118,6 @@ class TakeTracker : public core::Tracker {
   FrameKind kind_;
   std::string file_;
   std::atomic<const record::Stream*> stream_{nullptr};
-  std::atomic<double> position_s_{0};
   std::atomic<std::uint64_t> published_{0};
 };
 
@@ -209,7 +125,7 @@ std::unique_ptr<core::Tracker> create(const core::Params& p, const core::Factory
   std::filesystem::path file(p.get<std::string>("file"));
   if (file.is_relative() && !env.base_dir.empty()) file = std::filesystem::path(env.base_dir) / file;
   const FrameKind kind = p.get<std::string>("kind") == "output" ? FrameKind::Output : FrameKind::Raw;
-  record::ClockSettings cs;
+  core::PlaybackSettings cs;
   cs.speed = p.get<double>("speed");
   cs.loop = p.get<bool>("loop");
   cs.range_start_s = p.get<double>("start") > 0 ? p.get<double>("start") : -1;

@@ -169,7 +169,7 @@ TEST(AzureKinectJsonTracker, PauseRepeatsTheHeldFrameAndResumeContinues) {
   h.collect(3);
   std::string err;
   ASSERT_TRUE(h.tracker().command("pause", {}, err)) << err;
-  EXPECT_TRUE(h.tracker().info()["paused"].get<bool>());
+  EXPECT_TRUE(h.tracker().info()["playback"]["paused"].get<bool>());
   std::size_t n = h.frames().size();
   std::uint64_t held = 0;
   for (int tries = 0; tries < 200; ++tries) {
@@ -193,6 +193,52 @@ TEST(AzureKinectJsonTracker, PauseRepeatsTheHeldFrameAndResumeContinues) {
   EXPECT_EQ(f[i + 1].sequence, held + 2);
 }
 
+// Awaits the first published frame with `sequence` after frame index `from`; its index or SIZE_MAX.
+std::size_t await_sequence(testing::TrackerHarness& h, std::size_t from, std::uint64_t sequence) {
+  for (std::size_t n = from;;) {
+    const auto& f = h.collect(n + 1);
+    if (f.size() <= n) return SIZE_MAX;  // timed out or ended
+    for (; n < f.size(); ++n)
+      if (f[n].sequence == sequence) return n;
+  }
+}
+
+TEST(AzureKinectJsonTracker, PlaybackStatusCountsFromTheFirstTimestamp) {
+  // 10 frames 20 ms apart from t = 5 s: 0.2 s long in the file's own time.
+  const std::string path = write_file("status", 10, 20'000);
+  auto t = make({{"file", path}, {"start_time", 0.1}});
+  const json p = t->info()["playback"];
+  EXPECT_NEAR(p["position_s"].get<double>(), 0.1, 1e-12);
+  EXPECT_NEAR(p["duration_s"].get<double>(), 0.2, 1e-12);
+  EXPECT_EQ(p["range_s"].size(), 2u);
+  EXPECT_DOUBLE_EQ(p["range_s"][0].get<double>(), 0.0);
+  EXPECT_NEAR(p["range_s"][1].get<double>(), 0.2, 1e-12);
+  EXPECT_FALSE(p["paused"].get<bool>());
+  EXPECT_FALSE(p["ended"].get<bool>());
+  EXPECT_DOUBLE_EQ(p["speed"].get<double>(), 1.0);
+  EXPECT_TRUE(p["loop"].get<bool>());
+}
+
+TEST(AzureKinectJsonTracker, SeekWhilePausedPublishesTheFrameAtThatTimeAndHoldsIt) {
+  const std::string path = write_file("pauseseek", 1000, 10'000);
+  testing::TrackerHarness h(make({{"file", path}}));
+  h.start();
+  h.collect(3);
+  std::string err;
+  ASSERT_TRUE(h.tracker().command("pause", {}, err)) << err;
+  ASSERT_TRUE(h.tracker().command("seek", {{"time", 4.005}}, err)) << err;  // between frames 400 and 401
+  const std::size_t at = await_sequence(h, 0, 500);                       // frame 400 has id 500
+  ASSERT_NE(at, SIZE_MAX) << "the frame at 4.005 s was never published";
+  EXPECT_EQ(h.frames()[at].source_time_ns, (5'000'000 + 400 * 10'000) * 1000ll);  // the device time
+  const auto& f = h.collect(at + 4);
+  ASSERT_GE(f.size(), at + 4);
+  for (std::size_t i = at; i < at + 4; ++i) EXPECT_EQ(f[i].sequence, 500u);
+  const json info = h.tracker().info();
+  EXPECT_DOUBLE_EQ(info["playback"]["position_s"].get<double>(), 4.005);
+  EXPECT_NEAR(info["position"].get<double>(), 4.0, 1e-9);  // the shown frame's time
+  EXPECT_EQ(info["frame"].get<int>(), 400);
+}
+
 TEST(AzureKinectJsonTracker, InvalidCommandsAreRejectedWithAReason) {
   const std::string path = write_file("cmd", 10, 10'000);
   auto t = make({{"file", path}});
@@ -207,7 +253,7 @@ TEST(AzureKinectJsonTracker, InvalidCommandsAreRejectedWithAReason) {
   EXPECT_FALSE(t->command("rewind", json::object(), err));
   EXPECT_NE(err.find("known: pause, resume, seek, speed, loop"), std::string::npos) << err;
   EXPECT_TRUE(t->command("speed", {{"value", 2.0}}, err));
-  EXPECT_DOUBLE_EQ(t->info()["speed"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(t->info()["playback"]["speed"].get<double>(), 2.0);
 }
 
 TEST(AzureKinectJsonTracker, MultiBodyFramesCarryEveryBodyWithItsId) {

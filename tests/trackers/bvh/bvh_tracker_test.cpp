@@ -171,7 +171,7 @@ TEST(BvhTracker, PauseRepeatsTheHeldFrameAndResumeContinues) {
   h.collect(3);
   std::string err;
   ASSERT_TRUE(h.tracker().command("pause", {}, err)) << err;
-  EXPECT_TRUE(h.tracker().info()["paused"].get<bool>());
+  EXPECT_TRUE(h.tracker().info()["playback"]["paused"].get<bool>());
   // Wait until the same frame has been repeated 5 times in a row.
   std::size_t n = h.frames().size();
   std::uint64_t held = 0;
@@ -194,7 +194,70 @@ TEST(BvhTracker, PauseRepeatsTheHeldFrameAndResumeContinues) {
   ASSERT_LT(i + 1, f.size());
   EXPECT_EQ(f[i].sequence, held + 1);
   EXPECT_EQ(f[i + 1].sequence, held + 2);
-  EXPECT_FALSE(h.tracker().info()["paused"].get<bool>());
+  EXPECT_FALSE(h.tracker().info()["playback"]["paused"].get<bool>());
+}
+
+// Awaits the first published frame with `sequence` after frame index `from`; its index or SIZE_MAX.
+std::size_t await_sequence(testing::TrackerHarness& h, std::size_t from, std::uint64_t sequence) {
+  for (std::size_t n = from;;) {
+    const auto& f = h.collect(n + 1);
+    if (f.size() <= n) return SIZE_MAX;  // timed out or ended
+    for (; n < f.size(); ++n)
+      if (f[n].sequence == sequence) return n;
+  }
+}
+
+TEST(BvhTracker, PlaybackStatusFollowsTheContract) {
+  const std::string path = write_motion("status", 100, 0.01);
+  auto t = make({{"file", path}, {"speed", 2.0}, {"start_time", 0.25}});
+  const json p = t->info()["playback"];
+  EXPECT_DOUBLE_EQ(p["position_s"].get<double>(), 0.25);
+  EXPECT_DOUBLE_EQ(p["duration_s"].get<double>(), 1.0);
+  EXPECT_EQ(p["range_s"], json::array({0.0, 1.0}));
+  EXPECT_FALSE(p["paused"].get<bool>());
+  EXPECT_FALSE(p["ended"].get<bool>());
+  EXPECT_DOUBLE_EQ(p["speed"].get<double>(), 2.0);
+  EXPECT_TRUE(p["loop"].get<bool>());  // bvh loops by default
+}
+
+TEST(BvhTracker, SeekWhilePausedPublishesThatFrameAndThePositionStaysFrozen) {
+  const std::string path = write_motion("pauseseek", 1000, 0.01);
+  testing::TrackerHarness h(make({{"file", path}}));
+  h.start();
+  h.collect(3);
+  std::string err;
+  ASSERT_TRUE(h.tracker().command("pause", {}, err)) << err;
+  ASSERT_TRUE(h.tracker().command("seek", {{"time", 5.0}}, err)) << err;
+  const std::size_t at = await_sequence(h, 0, 500);
+  ASSERT_NE(at, SIZE_MAX) << "frame 500 never published";
+  EXPECT_EQ(h.frames()[at].source_time_ns, 5'000'000'000);
+  const double pos = h.tracker().info()["playback"]["position_s"].get<double>();
+  EXPECT_DOUBLE_EQ(pos, 5.0);
+  // Three keep-alive repeats later: still frame 500, still 5 s.
+  const auto& f = h.collect(at + 4);
+  ASSERT_GE(f.size(), at + 4);
+  for (std::size_t i = at; i < at + 4; ++i) EXPECT_EQ(f[i].sequence, 500u);
+  EXPECT_DOUBLE_EQ(h.tracker().info()["playback"]["position_s"].get<double>(), pos);
+  EXPECT_EQ(h.tracker().info()["frame"].get<int>(), 500);
+}
+
+TEST(BvhTracker, RangeCommandLoopsWithinTheRange) {
+  const std::string path = write_motion("range", 1000, 0.01);
+  testing::TrackerHarness h(make({{"file", path}}));
+  h.start();
+  h.collect(2);
+  std::string err;
+  ASSERT_TRUE(h.tracker().command("range", {{"start", 2.0}, {"end", 2.05}}, err)) << err;
+  const std::size_t at = await_sequence(h, 0, 200);
+  ASSERT_NE(at, SIZE_MAX);
+  const auto& f = h.collect(at + 11);
+  ASSERT_GE(f.size(), at + 11);
+  const std::vector<std::uint64_t> expected = {200, 201, 202, 203, 204, 200, 201, 202, 203, 204, 200};
+  const auto seq = sequences(f);
+  EXPECT_EQ(std::vector<std::uint64_t>(seq.begin() + static_cast<std::ptrdiff_t>(at),
+                                       seq.begin() + static_cast<std::ptrdiff_t>(at + 11)),
+            expected);
+  EXPECT_EQ(h.tracker().info()["playback"]["range_s"], json::array({2.0, 2.05}));
 }
 
 TEST(BvhTracker, InvalidCommandsAreRejectedWithAReason) {
@@ -212,7 +275,7 @@ TEST(BvhTracker, InvalidCommandsAreRejectedWithAReason) {
   EXPECT_FALSE(t->command("rewind", {}, err));
   EXPECT_NE(err.find("unknown command 'rewind'"), std::string::npos);
   EXPECT_TRUE(t->command("speed", {{"value", 2.5}}, err));
-  EXPECT_DOUBLE_EQ(t->info()["speed"].get<double>(), 2.5);
+  EXPECT_DOUBLE_EQ(t->info()["playback"]["speed"].get<double>(), 2.5);
 }
 
 TEST(BvhTracker, BadFileIsConfigErrorWithFileAndLine) {
@@ -246,12 +309,12 @@ TEST(BvhTracker, InfoDescribesFileMappingAndScale) {
   const json i = t->info();
   EXPECT_EQ(i["frames"].get<int>(), 2752);
   EXPECT_NEAR(i["frame_time"].get<double>(), 1.0 / 120, 1e-6);
-  EXPECT_NEAR(i["duration"].get<double>(), 2752.0 / 120, 1e-3);
+  EXPECT_NEAR(i["playback"]["duration_s"].get<double>(), 2752.0 / 120, 1e-3);
   EXPECT_EQ(i["table"], "cmu");
   EXPECT_EQ(i["joints_mapped"].get<int>(), 21);
   EXPECT_DOUBLE_EQ(i["scale"].get<double>(), 0.056444);
   EXPECT_EQ(i["mapping"]["HAND_L"], "BVH:LeftHand");
-  EXPECT_FALSE(i["paused"].get<bool>());
+  EXPECT_FALSE(i["playback"]["paused"].get<bool>());
   auto cm = make({{"file", MH_DATA_DIR "/cmu_01_01.bvh"}, {"scale", 0.01}});
   EXPECT_DOUBLE_EQ(cm->info()["scale"].get<double>(), 0.01);
 }

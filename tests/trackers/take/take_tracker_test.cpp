@@ -71,15 +71,15 @@ TEST(TakeTracker, TrackersOfOneFileShareTheClockForPauseAndSeek) {
   std::string err;
   ASSERT_TRUE(a.tracker().command("pause", {}, err)) << err;
   // Both are paused: b's position freezes too.
-  const double pos = b.tracker().info()["position_s"].get<double>();
-  EXPECT_TRUE(b.tracker().info()["paused"].get<bool>());
+  const double pos = b.tracker().info()["playback"]["position_s"].get<double>();
+  EXPECT_TRUE(b.tracker().info()["playback"]["paused"].get<bool>());
   std::this_thread::sleep_for(150ms);  // the time that must NOT advance the position
-  EXPECT_DOUBLE_EQ(b.tracker().info()["position_s"].get<double>(), pos);
+  EXPECT_DOUBLE_EQ(b.tracker().info()["playback"]["position_s"].get<double>(), pos);
   // Seek by frame through b: a jumps as well.
   ASSERT_TRUE(b.tracker().command("seek", {{"frame", 150}}, err)) << err;
   const std::size_t before = a.frames().size();
   ASSERT_TRUE(wait_until([&] { return a.collect(before + 1, 1s).size() > before && a.frames().back().sequence == 150; }));
-  EXPECT_NEAR(a.tracker().info()["position_s"].get<double>(), 3.002, 0.01);
+  EXPECT_NEAR(a.tracker().info()["playback"]["position_s"].get<double>(), 3.002, 0.01);
   ASSERT_TRUE(a.tracker().command("resume", {}, err));
   const std::size_t n = b.collect(b.frames().size() + 5).size();
   EXPECT_GE(b.frames()[n - 1].sequence, 150u);
@@ -87,6 +87,40 @@ TEST(TakeTracker, TrackersOfOneFileShareTheClockForPauseAndSeek) {
   EXPECT_NE(err.find("seek"), std::string::npos);
   EXPECT_FALSE(a.tracker().command("speed", {{"value", 0}}, err));
   EXPECT_FALSE(a.tracker().command("rewind", {}, err));
+}
+
+TEST(TakeTracker, PlaybackStatusAndRangeAreSharedByTheTrackersOfOneFile) {
+  mh::testing::TempDir dir;
+  const auto path = mh::testing::write_take(dir.path, 2, 50, 2.0);
+  mh::testing::TrackerHarness a(make({{"file", path.string()}, {"tracker", 1}, {"paused", true}}), 1);
+  mh::testing::TrackerHarness b(make({{"file", path.string()}, {"tracker", 2}}), 2);
+  std::string err;
+  ASSERT_TRUE(b.tracker().command("range", {{"start", 0.5}, {"end", 1.0}}, err)) << err;
+  ASSERT_TRUE(b.tracker().command("speed", {{"value", 3.0}}, err)) << err;
+  const nlohmann::json p = a.tracker().info()["playback"];
+  EXPECT_DOUBLE_EQ(p["position_s"].get<double>(), 0.5);
+  EXPECT_EQ(p["range_s"], nlohmann::json::array({0.5, 1.0}));
+  EXPECT_GT(p["duration_s"].get<double>(), 1.99);  // the take's full length (last frame + one interval)
+  EXPECT_LT(p["duration_s"].get<double>(), 2.05);
+  EXPECT_TRUE(p["paused"].get<bool>());  // the first opener's settings win
+  EXPECT_FALSE(p["ended"].get<bool>());
+  EXPECT_DOUBLE_EQ(p["speed"].get<double>(), 3.0);
+  EXPECT_FALSE(p["loop"].get<bool>());
+  // Paused, both show the range's first frame; played, both stop at the range end.
+  a.start();
+  b.start();
+  ASSERT_EQ(a.collect(1).size(), 1u);
+  ASSERT_EQ(b.collect(1).size(), 1u);
+  ASSERT_TRUE(a.tracker().command("play", {}, err)) << err;
+  const auto& fa = a.collect(1000, 5s);
+  const auto& fb = b.collect(1000, 5s);
+  ASSERT_FALSE(fa.empty());
+  ASSERT_FALSE(fb.empty());
+  EXPECT_EQ(fa.front().sequence, 25u);  // first frame at or after 0.5 s (0.501 s)
+  EXPECT_EQ(fb.front().sequence, 25u);
+  EXPECT_EQ(fa.back().sequence, 49u);   // last before 1.0 s
+  EXPECT_EQ(fb.back().sequence, 49u);
+  EXPECT_TRUE(b.tracker().info()["playback"]["ended"].get<bool>());
 }
 
 TEST(TakeTracker, RangeStartPausedShowsTheStartFrameAndWaits) {
