@@ -303,6 +303,41 @@ std::string report(const std::vector<TakeReport>& takes, const std::string& data
   o << "## Aims\n\n| aim | take | figure | status |\n|---|---|---|---|\n";
   for (const auto& a : aims) o << "| " << a.aim << " | " << a.take << " | " << a.figure << " | " << verdict(a.figure, a.met) << " |\n";
   o << "\n";
+  o << "## Why the aims not met are not met\n\n"
+       "* **Calibration on `calibration1`.** The person in this take hardly moves (hips path and\n"
+       "  headings in the takes table) - it is a calibration pose recording. The solver's own verdict\n"
+       "  says so (\"people not moving\", \"too little rotation about Y\"): without motion the time\n"
+       "  offset is unobservable (any shift fits a still body), and a fixed per-joint bias cannot\n"
+       "  average out because the body never turns, so bias and transform are confounded. The aims\n"
+       "  assume a walking, turning person; on the two takes where the person moves and turns they are met. Nothing in\n"
+       "  the solver can recover information the motion does not contain; the verdict is the fix.\n"
+       "* **Kinect-like + marker head/hands against the Kinect-like's own sample times.** With\n"
+       "  `rate` 0 the group fuses at the newest member time, i.e. the markers' (5 ms latency). The\n"
+       "  Kinect-like member's newest frame is then 55-88 ms old (60 ms latency minus 5, plus up to\n"
+       "  one 33 ms frame), so the fusion engine predicts it forward by a least-squares line through\n"
+       "  its last 0.2 s (`FusionEngine::sample`). The markers only correct head and hands, so the\n"
+       "  torso and legs are that prediction: better than holding the Kinect's newest frame on\n"
+       "  `cmu_01_01` and `calibration1`, worse on `louise` (fast foot motion while the hips stand,\n"
+       "  see its feet column), and always worse than the Kinect-like skeleton scored at its own,\n"
+       "  60 ms old, sample times. A shorter fit window was tried (0.1 s): it trades torso noise for\n"
+       "  feet bias and is not better on all takes, so it was not adopted. What would fix it is\n"
+       "  carrying the precise member's motion (head and hands from t_kinect to t) over to the\n"
+       "  predicted body, or a fixed `rate` with `delay` = the latency difference (interpolation\n"
+       "  instead of prediction, at the price of 55 ms more output latency).\n"
+       "* **Head and hands within 1.2 x the markers on `cmu_01_01`.** The predicted Kinect-like head\n"
+       "  and the bone-length projection pull the marker head towards the Kinect-like neck: the head\n"
+       "  column shows it (hands stay within the bound: their marker weight is 20 against the depth\n"
+       "  camera's 0.25). The default accuracies (`natnet` 10 against `azure-kinect` 1) describe real\n"
+       "  systems, whose marker joint centres are worse than this benchmark's 3 mm; raising them to\n"
+       "  pass here would be tuning to the benchmark, so they were left alone. A user who knows\n"
+       "  their marker system is this precise sets `accuracy` for it.\n"
+       "* **Filter lag.** The One Euro filter is a first-order low-pass whose cutoff opens with speed.\n"
+       "  On a 30 Hz member with 2 cm noise the settings table above is the whole trade-off: every\n"
+       "  setting that cuts jitter 3x lags more than one frame (33 ms), and every setting within one\n"
+       "  frame cuts it less than 2.6x. The acceleration of the motion itself (jitter truth) is a\n"
+       "  floor no filter may go below. The aim needs a predictive filter (e.g. a constant-velocity\n"
+       "  Kalman filter), not other One Euro parameters. `louise` and `calibration1` contain no\n"
+       "  walking, so the aim is not measurable on them.\n\n";
   (void)worst_solve;
   return o.str();
 }
