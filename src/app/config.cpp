@@ -139,28 +139,42 @@ class Parser {
     return spec;
   }
 
-  hub::TrackerConfig tracker(const toml::table& t, std::size_t index) const {
-    hub::TrackerConfig cfg;
-    const std::string where = "tracker[" + std::to_string(index) + "]";
+  // The id every [[tracker]] and [[fusion]] table must carry (`why` says so when missing).
+  core::TrackerId stable_id(const toml::table& t, const std::string& where, const std::string& why) const {
     const toml::node* id = t.get("id");
-    if (!id) fail(&t, where + ".id", "missing (every tracker needs a stable integer id)");
+    if (!id) fail(&t, where + ".id", "missing (" + why + ")");
     auto idv = id->value_exact<std::int64_t>();
     if (!idv || *idv < 0 || *idv > core::kMaxTrackerId)
       fail(id, "id", "expected an integer in [0, " + std::to_string(core::kMaxTrackerId) + "]");
-    cfg.id = static_cast<core::TrackerId>(*idv);
+    return static_cast<core::TrackerId>(*idv);
+  }
+
+  // Keys trackers and fusion groups share besides the id; true if `key` was one of them.
+  bool shared_key(const std::string& key, const toml::node& v, hub::TrackerConfig& cfg) const {
+    if (key == "name") {
+      if (!v.is_string()) fail(&v, "name", "expected a string");
+      cfg.name = *v.value<std::string>();
+      return true;
+    }
+    if (key == "enabled") {
+      if (!v.is_boolean()) fail(&v, "enabled", "expected true or false");
+      cfg.enabled = *v.value<bool>();
+      return true;
+    }
+    return false;
+  }
+
+  hub::TrackerConfig tracker(const toml::table& t, std::size_t index) const {
+    hub::TrackerConfig cfg;
+    const std::string where = "tracker[" + std::to_string(index) + "]";
+    cfg.id = stable_id(t, where, "every tracker needs a stable integer id");
     const toml::node* type = t.get("type");
     if (!type || !type->is_string()) fail(type ? type : &t, where + ".type", "expected a tracker type string (" + registry_.trackers.ids() + ")");
     cfg.type = *type->value<std::string>();
     for (auto&& [k, v] : t) {
       const std::string key(k.str());
-      if (key == "id" || key == "type") continue;
-      if (key == "name") {
-        if (!v.is_string()) fail(&v, "name", "expected a string");
-        cfg.name = *v.value<std::string>();
-      } else if (key == "enabled") {
-        if (!v.is_boolean()) fail(&v, "enabled", "expected true or false");
-        cfg.enabled = *v.value<bool>();
-      } else if (key == "transform") {
+      if (key == "id" || key == "type" || shared_key(key, v, cfg)) continue;
+      if (key == "transform") {
         cfg.transform = transform(v);
       } else if (key == "simulate" || key == "filter") {
         if (!v.is_table()) fail(&v, key, "expected a table ([tracker." + key + "])");
@@ -205,24 +219,13 @@ class Parser {
     hub::TrackerConfig cfg;
     cfg.type = "fusion";
     const std::string where = "fusion[" + std::to_string(index) + "]";
-    const toml::node* id = t.get("id");
-    if (!id) fail(&t, where + ".id", "missing (every fusion group needs a stable integer id, like a tracker)");
-    auto idv = id->value_exact<std::int64_t>();
-    if (!idv || *idv < 0 || *idv > core::kMaxTrackerId)
-      fail(id, "id", "expected an integer in [0, " + std::to_string(core::kMaxTrackerId) + "]");
-    cfg.id = static_cast<core::TrackerId>(*idv);
+    cfg.id = stable_id(t, where, "every fusion group needs a stable integer id, like a tracker");
     for (auto&& [k, v] : t) {
       const std::string key(k.str());
-      if (key == "id") continue;
+      if (key == "id" || shared_key(key, v, cfg)) continue;
       if (key == "type") {
         if (!v.is_string()) fail(&v, "type", "expected a string");
         cfg.type = *v.value<std::string>();
-      } else if (key == "name") {
-        if (!v.is_string()) fail(&v, "name", "expected a string");
-        cfg.name = *v.value<std::string>();
-      } else if (key == "enabled") {
-        if (!v.is_boolean()) fail(&v, "enabled", "expected true or false");
-        cfg.enabled = *v.value<bool>();
       } else {
         cfg.params[key] = to_json(v);
       }

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -114,6 +115,10 @@ struct FactoryEnv {
   // the hub for the plug-ins it creates. Call it from a plug-in's own thread, never from
   // start(), on_frame() or a factory (the hub may hold its control lock there).
   std::function<nlohmann::json()> hub_status;
+  // Type of every tracker in the hub when a processor is created (tracker id -> type id),
+  // so a fusion group can pick per-type default accuracies for its members. A snapshot:
+  // trackers added later are not in it.
+  std::map<TrackerId, std::string> tracker_types;
 };
 
 // A registered tracker type. `id` is the config string ("bvh"); never an ordinal.

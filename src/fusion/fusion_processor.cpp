@@ -5,6 +5,20 @@
 
 namespace mh::fusion {
 
+nlohmann::json with_member_types(nlohmann::json params, const std::map<core::TrackerId, std::string>& tracker_types) {
+  if (!params.contains("members") || !params.at("members").is_array()) return params;
+  auto& types = params["member_types"];
+  if (!types.is_object()) types = nlohmann::json::object();
+  for (const auto& m : params.at("members")) {
+    if (!m.is_number_integer()) continue;
+    const auto id = m.get<core::TrackerId>();
+    const std::string key = std::to_string(id);
+    if (types.contains(key)) continue;  // an explicit type wins
+    if (auto it = tracker_types.find(id); it != tracker_types.end()) types[key] = it->second;
+  }
+  return params;
+}
+
 std::size_t FusionProcessor::poll(std::int64_t now, std::span<core::Frame> out, std::int64_t& next_due) {
   next_due = INT64_MAX;
   if (out.empty()) return 0;
@@ -34,8 +48,8 @@ void mh_register_processor_fusion(mh::core::Registry& r) {
                      "per person: association, confidence x accuracy weighting, quaternion averaging, missing "
                      "joints, bone lengths, latency compensation, optional filter",
       .params = fusion_param_specs(),
-      .create = [](const mh::core::Params& p, const mh::core::FactoryEnv&) -> std::unique_ptr<mh::core::Processor> {
-        return std::make_unique<FusionProcessor>(parse_fusion_config(p.json()));
+      .create = [](const mh::core::Params& p, const mh::core::FactoryEnv& env) -> std::unique_ptr<mh::core::Processor> {
+        return std::make_unique<FusionProcessor>(parse_fusion_config(with_member_types(p.json(), env.tracker_types)));
       },
   });
   r.decorate_tracker = &decorate_tracker;

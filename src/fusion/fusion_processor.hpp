@@ -4,10 +4,18 @@
 // Thread-safety: hub thread only (core::Processor contract). No allocation per frame.
 #pragma once
 
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+
 #include "core/processor.hpp"
 #include "fusion/fusion.hpp"
 
 namespace mh::fusion {
+
+// Fills `member_types` for members the config leaves out from the hub's tracker types,
+// so per-type default accuracies apply without the user repeating each member's type.
+nlohmann::json with_member_types(nlohmann::json params, const std::map<core::TrackerId, std::string>& tracker_types);
 
 class FusionProcessor : public core::Processor {
  public:

@@ -258,7 +258,13 @@ bool Hub::tracker_command(core::TrackerId id, const std::string& name, const nlo
 
 void Hub::add_processor(TrackerConfig cfg) {
   validate_processor_config(registry_, cfg);
-  auto p = registry_.processors.find(cfg.type)->create(core::Params(cfg.params), env_);
+  core::FactoryEnv env = env_;
+  {
+    std::lock_guard lock(control_mutex_);
+    for (const auto& [id, slot] : slots_)
+      if (!slot->processor) env.tracker_types[id] = slot->config.type;
+  }
+  auto p = registry_.processors.find(cfg.type)->create(core::Params(cfg.params), env);
   if (!p) throw ConfigError("type", "processor type '" + cfg.type + "' returned no instance");
   add_processor(std::move(cfg), std::move(p));
 }
