@@ -1,5 +1,7 @@
 #include "app/server_wiring.hpp"
 
+#include "app/playback_capability.hpp"
+
 #include "fusion/calibration.hpp"
 #include "record/recorder_control.hpp"
 #include "record/take_format.hpp"
@@ -58,8 +60,17 @@ server::CapabilityHandler recording_capability() {
         nlohmann::json j = {{"file", e.path().string()}};
         try {
           const auto info = record::read_take_info(e.path().string());
+          // The trackers with raw frames, as a take tracker replays them (the console's "play").
+          nlohmann::json trackers = nlohmann::json::array();
+          for (const auto& s : info.streams) {
+            if (s.kind != record::FrameKind::Raw) continue;
+            nlohmann::json t = {{"id", s.tracker_id}, {"frames", s.frames}};
+            if (const auto* tt = info.tracker(s.tracker_id))
+              t.update({{"name", tt->name}, {"type", tt->type}, {"transform", tt->transform}});
+            trackers.push_back(std::move(t));
+          }
           j.update({{"name", info.name}, {"duration_s", info.duration_s}, {"frames", info.frames},
-                    {"recovered", info.recovered()}});
+                    {"recovered", info.recovered()}, {"trackers", trackers}});
         } catch (const std::exception& ex) {
           j["error"] = ex.what();
         }
@@ -151,7 +162,12 @@ server::CapabilityHandler calibration_capability(hub::Hub& hub) {
       const auto applied = session.transform_to_apply(current, 0.0);
       hub.set_transform(target, applied);
       remove_output(*st);
-      return {200, {{"applied", true}, {"target", target}, {"result", result->to_json()}}};
+      // Written to the config file before the answer: an applied calibration is the work of
+      // minutes and must survive a crash right after it.
+      server::ApiResponse resp{200, {{"applied", true}, {"target", target}, {"transform", server::transform_to_json(applied)},
+                                     {"result", result->to_json()}}};
+      resp.persist_now = true;
+      return resp;
     }
     if (req.method == "POST" && sub == "cancel") {
       session.stop_collecting();
@@ -221,6 +237,7 @@ void ControlServerWiring::start(hub::Hub& hub, const HubConfig& config) {
   server_ = std::make_unique<server::Server>(hub, core::builtin_registry(), so, persist, logs_);
   server_->set_capability("recording", recording_capability());
   server_->set_capability("calibration", calibration_capability(hub));
+  server_->set_capability("playback", playback_capability(hub));
   try {
     server_->start();
   } catch (const core::ConfigError& e) {

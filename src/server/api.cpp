@@ -42,17 +42,6 @@ void require_object(const json& body, const char* what) {
   if (!body.is_object()) fail(400, std::string("expected a JSON object ") + what);
 }
 
-void check_keys(const json& body, const std::set<std::string>& allowed) {
-  for (const auto& [k, v] : body.items()) {
-    (void)v;
-    if (!allowed.count(k)) {
-      std::string list;
-      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-      fail(400, "unknown key '" + k + "' (expected one of: " + list + ")", k);
-    }
-  }
-}
-
 std::string get_string(const json& body, const std::string& key, std::size_t max_len = kMaxNameLength) {
   const auto& v = body.at(key);
   if (!v.is_string()) fail(400, "expected a string, got " + std::string(v.type_name()), key);
@@ -103,6 +92,17 @@ json type_list(const std::vector<T>& types) {
 }
 
 }  // namespace
+
+void check_keys(const json& body, const std::set<std::string>& allowed) {
+  for (const auto& [k, v] : body.items()) {
+    (void)v;
+    if (!allowed.count(k)) {
+      std::string list;
+      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+      fail(400, "unknown key '" + k + "' (expected one of: " + list + ")", k);
+    }
+  }
+}
 
 json transform_to_json(const core::TransformSpec& t) {
   auto v = [](const Eigen::Vector3d& x) { return json::array({x.x(), x.y(), x.z()}); };
@@ -544,8 +544,15 @@ ApiResponse Api::capability(const ApiRequest& req, const std::vector<std::string
   std::string sub;
   for (std::size_t i = 2; i < parts.size(); ++i) sub += (i > 2 ? "/" : "") + parts[i];
   auto resp = it->second(req, sub, body);
-  // A capability that changed something (calibration applied a transform) is persisted too.
-  if (req.method != "GET" && resp.status < 300) changed();
+  // A capability that changed something (calibration applied a transform) is persisted too:
+  // at once when it asks for it, else with the debounced write.
+  if (req.method == "GET" || resp.status >= 300) return resp;
+  if (resp.persist_now && persist_now_) {
+    if (resp.body.is_object()) resp.body.update(persist_now_());
+    else persist_now_();
+  } else {
+    changed();
+  }
   return resp;
 }
 

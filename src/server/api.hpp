@@ -5,6 +5,7 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -26,6 +27,10 @@ struct ApiRequest {
 struct ApiResponse {
   int status = 200;
   nlohmann::json body = nlohmann::json::object();  // null: no body (204)
+  // Set by a capability whose change must reach the config file before the answer (an
+  // applied calibration), instead of with the debounced write. The answer then carries
+  // "persisted" (and "persist_error" on failure).
+  bool persist_now = false;
 };
 
 // What the API persists after a change: the hub's configuration as it now stands
@@ -76,6 +81,8 @@ class Api {
   PersistedState persisted_state() const;
   // Fields merged into status()["server"] (clients, persistence errors...).
   void set_server_info(std::function<nlohmann::json()> f) { server_info_ = std::move(f); }
+  // Writes the persisted state at once; returns {"persisted": bool, "persist_error": "..."}.
+  void set_persist_now(std::function<nlohmann::json()> f) { persist_now_ = std::move(f); }
 
  private:
   ApiResponse route(const ApiRequest& req, const std::vector<std::string>& parts, const nlohmann::json& body);
@@ -99,6 +106,7 @@ class Api {
   const LiveFeed* feed_;
   std::function<void()> on_change_;
   std::function<nlohmann::json()> server_info_;
+  std::function<nlohmann::json()> persist_now_;
   std::map<std::string, CapabilityHandler> capabilities_;
   std::mutex mutation_mutex_;
 };
@@ -106,6 +114,8 @@ class Api {
 // JSON helpers shared with capability handlers. Throw ApiError 400 naming `key`.
 core::TransformSpec parse_transform(const nlohmann::json& j, const core::TransformSpec& base, const std::string& key);
 nlohmann::json transform_to_json(const core::TransformSpec& t);
+// 400 naming the first key of the object `body` that is not in `allowed`.
+void check_keys(const nlohmann::json& body, const std::set<std::string>& allowed);
 nlohmann::json types_json(const core::Registry& registry);
 
 }  // namespace mh::server

@@ -121,7 +121,8 @@ struct Server::Impl {
   std::vector<std::weak_ptr<WsSession>> sessions;
   std::atomic<std::uint64_t> ws_connections{0}, ws_dropped{0}, http_requests{0}, http_rejected{0};
 
-  // Persistence (strand only, except `dirty`, read at stop()).
+  // Persistence: the timer on the strand; the write itself (strand, persist_now() on an
+  // HTTP thread, stop()) under persist_mutex.
   std::atomic<bool> dirty{false};
   std::mutex persist_mutex;  // persist_error and the write itself
   std::string persist_error;
@@ -576,6 +577,15 @@ struct Server::Impl {
     });
   }
 
+  // Any thread: writes a change now (not after the quiet period) and reports the outcome.
+  json persist_now() {
+    if (!persist) return {{"persisted", false}, {"persist_error", "this server does not persist changes"}};
+    dirty = true;
+    write_state();
+    std::lock_guard lock(persist_mutex);
+    return {{"persisted", persist_error.empty()}, {"persist_error", persist_error}};
+  }
+
   void write_state() {
     if (!persist || !dirty.exchange(false)) return;
     std::lock_guard lock(persist_mutex);
@@ -646,6 +656,7 @@ void Server::start() {
   if (address.is_unspecified()) d.url_host = address.is_v6() ? "[::1]" : "127.0.0.1";
 
   d.api->set_server_info([this] { return impl_->server_info(); });
+  d.api->set_persist_now([this] { return impl_->persist_now(); });
   d.hub.add_output(hub::OutputConfig{kLiveFeedType, "control server live feed", json::object()},
                    std::make_unique<FeedForwarder>(*d.feed));
 

@@ -1,87 +1,18 @@
 // motionhub run --http: the recording and calibration capabilities plugged in by the app.
-#include <arpa/inet.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
 
 #include <nlohmann/json.hpp>
+#include <toml++/toml.h>
 
-#include "support/hub_process.hpp"
+#include "e2e/hub_api_fixture.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
-using mh::testing::HubProcess;
-using mh::testing::TempDir;
+using mh::testing::http;
 using nlohmann::json;
 
-int free_tcp_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
-
-// A minimal HTTP/1.1 client (Connection: close). Returns status and parsed JSON body;
-// status 0 when the hub does not answer.
-std::pair<int, json> http(int port, const std::string& method, const std::string& path, const std::string& body = "") {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<std::uint16_t>(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return {0, json()};
-  }
-  std::string req = method + " " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n";
-  if (!body.empty()) req += "Content-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) + "\r\n";
-  req += "\r\n" + body;
-  ::send(fd, req.data(), req.size(), 0);
-  std::string resp;
-  char buf[4096];
-  for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) resp.append(buf, static_cast<std::size_t>(n));
-  ::close(fd);
-  const auto sp = resp.find(' ');
-  const auto hdr_end = resp.find("\r\n\r\n");
-  if (sp == std::string::npos || hdr_end == std::string::npos) return {0, json()};
-  std::string payload = resp.substr(hdr_end + 4);
-  if (resp.find("Transfer-Encoding: chunked") != std::string::npos) {  // de-chunk
-    std::string out;
-    std::size_t pos = 0;
-    while (pos < payload.size()) {
-      const auto eol = payload.find("\r\n", pos);
-      const auto len = std::stoul(payload.substr(pos, eol - pos), nullptr, 16);
-      if (len == 0) break;
-      out += payload.substr(eol + 2, len);
-      pos = eol + 2 + len + 2;
-    }
-    payload = out;
-  }
-  return {std::stoi(resp.substr(sp + 1, 3)), json::parse(payload, nullptr, false)};
-}
-
-class ControlApi : public ::testing::Test {
- protected:
-  void start(const std::string& config_text, std::vector<std::string> extra = {}) {
-    port = free_tcp_port();
-    const auto cfg = dir.write("hub.toml", config_text);
-    std::vector<std::string> args = {"run", cfg.string(), "--quiet", "--http", "127.0.0.1:" + std::to_string(port)};
-    args.insert(args.end(), extra.begin(), extra.end());
-    hub = std::make_unique<HubProcess>(MH_BINARY, args, dir.path() / "log.txt");
-    for (int i = 0; i < 200 && http(port, "GET", "/api/status").first != 200; ++i) std::this_thread::sleep_for(25ms);
-    ASSERT_EQ(http(port, "GET", "/api/status").first, 200) << hub->log();
-  }
-  TempDir dir{"mh_api"};
-  int port = 0;
-  std::unique_ptr<HubProcess> hub;
-};
+class ControlApi : public mh::testing::HubApiTest {};
 
 TEST_F(ControlApi, RecordingStartsStopsAndListsTakes) {
   start("[[tracker]]\nid = 1\ntype = \"synthetic\"\npeople = 1\n", {"--record", (dir.path() / "takes").string()});
@@ -146,11 +77,27 @@ frame_rotation = [0.0, 40.0, 0.0]
   ASSERT_TRUE(progress.contains("result")) << progress.dump();
   auto [c2, applied] = http(port, "POST", "/api/calibration/apply", "{}");
   ASSERT_EQ(c2, 200) << applied.dump();
+  EXPECT_TRUE(applied.value("persisted", false)) << applied.dump();
+  // Read before anything else happens: the answer comes only once the file is written
+  // (not after the debounced write), so killing the hub now loses nothing.
+  const std::string saved_text = mh::testing::read_file(dir.path() / "hub.toml");
   const auto t = http(port, "GET", "/api/trackers/2").second["transform"];
   EXPECT_NEAR(t["position"][0].get<double>(), 1.0, 0.02) << t.dump();
   EXPECT_NEAR(t["position"][2].get<double>(), 2.0, 0.02);
   EXPECT_NEAR(t["rotation"][1].get<double>(), 40.0, 0.5);
-  EXPECT_EQ(hub->stop(SIGTERM), 0) << hub->log();
+  EXPECT_EQ(hub->stop(SIGKILL), 128 + SIGKILL);
+
+  const auto saved = toml::parse(saved_text);
+  const toml::table* target = nullptr;
+  if (const auto* trackers = saved["tracker"].as_array())
+    for (const auto& n : *trackers)
+      if (const auto* tt = n.as_table(); tt && (*tt)["id"].value<int>() == 2) target = tt;
+  ASSERT_NE(target, nullptr) << saved_text;
+  const auto saved_t = (*target)["transform"];
+  EXPECT_NEAR(saved_t["position"][0].value<double>().value_or(0), 1.0, 0.02) << saved_text;
+  EXPECT_NEAR(saved_t["position"][2].value<double>().value_or(0), 2.0, 0.02) << saved_text;
+  EXPECT_NEAR(saved_t["rotation"][1].value<double>().value_or(0), 40.0, 0.5) << saved_text;
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "hub.toml.bak")) << "replaced, keeping the previous file";
 }
 
 }  // namespace

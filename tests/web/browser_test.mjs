@@ -1,9 +1,12 @@
-// Browser test of the operator console in a real headless Chromium (playwright-core):
-// page loads from a running hub, the demo's skeletons move (two screenshots differ), a
-// synthetic tracker added through the form appears, a transform change moves its
-// skeleton (pixels), the "hub unreachable" banner shows when the hub stops, and the page
-// reconnects (with the added tracker restored from the state file) when it comes back.
-//   node browser_test.mjs --host BIN --chromium /usr/bin/chromium --web WEB_DIR --out DIR
+// Browser test of the operator console in a real headless Chromium (playwright-core),
+// against the real program: `motionhub run CONFIG --http 127.0.0.1:PORT` on a config with a
+// BVH take and synthetic people. The page loads from the hub, the skeletons move (two
+// screenshots differ), a synthetic tracker added through the form appears, a transform
+// change moves its skeleton (pixels), the playback timeline pauses, seeks (slider) and
+// plays the BVH source (position reported by the hub, pose by pixels), the "hub
+// unreachable" banner shows when the hub stops, and the page reconnects (with the added
+// tracker restored from the config file the hub saved it to) when it comes back.
+//   node browser_test.mjs --motionhub BIN --data DATA_DIR --chromium /usr/bin/chromium --web WEB_DIR --out DIR
 import { spawn } from 'node:child_process';
 import { createRequire } from 'node:module';
 import fs from 'node:fs';
@@ -13,6 +16,7 @@ import path from 'node:path';
 import zlib from 'node:zlib';
 
 const args = Object.fromEntries(process.argv.slice(2).reduce((acc, a, i, all) => (a.startsWith('--') ? [...acc, [a.slice(2), all[i + 1]]] : acc), []));
+for (const k of ['web', 'data', 'motionhub', 'out']) if (args[k]) args[k] = path.resolve(args[k]);
 const webDir = args.web;
 const outDir = args.out || path.join(os.tmpdir(), 'mh-browser-test');
 fs.mkdirSync(outDir, { recursive: true });
@@ -96,22 +100,52 @@ function freePort() {
   });
 }
 
-const stateFile = path.join(outDir, 'state.toml');
-fs.rmSync(stateFile, { force: true });
+// The hub's config: the demo's sources without its OSC output. API changes are saved into
+// this file, so the restart at the end comes back with them.
+const configFile = path.join(outDir, 'hub.toml');
+fs.rmSync(`${configFile}.bak`, { force: true });
+fs.writeFileSync(configFile, `# written by tests/web/browser_test.mjs
+[hub]
+skeleton_timeout = 0.5
+
+[[tracker]]
+id = 1
+type = "bvh"
+name = "CMU 01_01 (recorded)"
+file = ${JSON.stringify(path.join(args.data, 'cmu_01_01.bvh'))}
+scale = 0.056444
+loop = true
+[tracker.transform]
+position = [0.0, 0.0, -1.0]
+
+[[tracker]]
+id = 2
+type = "synthetic"
+name = "Synthetic people"
+people = 2
+rate = 60.0
+seed = 7
+frame_position = [2.0, 0.0, 0.0]
+frame_rotation = [0.0, 30.0, 0.0]
+[tracker.transform]
+position = [2.0, 0.0, 0.0]
+rotation = [0.0, 30.0, 0.0]
+`);
 
 function startHub(port) {
-  const proc = spawn(args.host, ['--http', `127.0.0.1:${port}`, '--state-file', stateFile], {
+  const proc = spawn(args.motionhub, ['run', configFile, '--quiet', '--http', `127.0.0.1:${port}`, '--web-root', path.join(webDir, 'dist')], {
     stdio: ['ignore', 'pipe', 'pipe'],
-    // The UI under test, whichever binary serves it; the state file keeps user state out.
-    env: { ...process.env, MOTIONHUB_WEB_DIR: path.join(webDir, 'dist'), MOTIONHUB_STATE_FILE: stateFile },
+    // A private state file: nothing of the user's is read or written.
+    env: { ...process.env, MOTIONHUB_STATE_FILE: path.join(outDir, 'state.toml') },
   });
   const logFile = fs.createWriteStream(path.join(outDir, 'hub.log'), { flags: 'a' });
   proc.stdout.pipe(logFile); proc.stderr.pipe(logFile);
   return new Promise((resolve, reject) => {
     let buf = '';
     const timer = setTimeout(() => reject(new Error('hub did not start within 30 s')), 30000);
-    proc.stdout.on('data', (d) => { buf += d; if (buf.includes('listening on')) { clearTimeout(timer); resolve(proc); } });
-    proc.on('exit', (code) => { clearTimeout(timer); reject(new Error(`hub exited with ${code}`)); });
+    // `motionhub run` prints "control server: http://..." once it listens.
+    proc.stdout.on('data', (d) => { buf += d; if (buf.includes('control server: http')) { clearTimeout(timer); resolve(proc); } });
+    proc.on('exit', (code) => { clearTimeout(timer); reject(new Error(`hub exited with ${code} (see ${path.join(outDir, 'hub.log')})`)); });
   });
 }
 function stopHub(proc) {
@@ -135,6 +169,17 @@ page.on('pageerror', (e) => { console.log(`page error: ${e.message}`); failures+
 const canvas = () => page.locator('#view canvas');
 const shot = async (name) => decodePng(await canvas().screenshot({ path: path.join(outDir, name) }));
 const frames = () => page.evaluate(() => Number(document.body.dataset.frames || 0));
+// The hub's answer to GET `p`, fetched by the page (same origin, as the console does).
+const getJson = (p) => page.evaluate(async (u) => (await fetch(u)).json(), p);
+// Polls `pred` (async; Playwright's waitForFunction would take its promise as truthy) until it holds.
+async function until(what, pred, timeout = 5000) {
+  const end = Date.now() + timeout;
+  for (;;) {
+    if (await pred()) return;
+    if (Date.now() > end) throw new Error(`timed out after ${timeout} ms waiting for ${what}`);
+    await new Promise((r) => setTimeout(r, 50));
+  }
+}
 const waitFrames = async (n) => { const f0 = await frames(); await page.waitForFunction((t) => Number(document.body.dataset.frames || 0) >= t, f0 + n, { timeout: 15000 }); };
 
 try {
@@ -170,7 +215,7 @@ try {
   await page.waitForSelector('li[data-id="7"]', { timeout: 10000 });
   const name7 = await page.locator('li[data-id="7"] .name').textContent();
   check(name7.includes('browser test person'), `added tracker appears in the list ("${name7}")`);
-  const api7 = await page.evaluate(async () => (await fetch('/api/trackers/7')).json());
+  const api7 = await getJson('/api/trackers/7');
   check(api7.type === 'synthetic' && api7.params.people === 1 && api7.params.motion === 'stand', 'hub has the tracker with the form\'s parameters');
 
   // 3. A transform change moves its skeleton: show only tracker 7, shift it 2.5 m in x.
@@ -182,13 +227,59 @@ try {
   await waitFrames(5);
   const before = colorBlob(await shot('03-transform-before.png'), css7);
   await page.fill('[data-testid="tf-position-x"]', '2.5');
-  await page.waitForFunction(async () => (await (await fetch('/api/trackers/7')).json()).transform.position[0] === 2.5, null, { timeout: 10000 });
+  await until('the hub to have the new transform', async () => (await getJson('/api/trackers/7')).transform.position[0] === 2.5, 10000);
   await waitFrames(10);
   const after = colorBlob(await shot('04-transform-after.png'), css7);
   check(before.n > 40 && after.n > 40, `tracker 7 visible before and after (${before.n}, ${after.n} pixels)`);
   check(after.x - before.x > 40, `its skeleton moved right on screen (${before.x.toFixed(0)} -> ${after.x.toFixed(0)} px)`);
 
-  // 4. Hub stops: the banner shows; hub returns: the page reconnects with tracker 7 restored.
+  // 4. The playback timeline on the BVH source (tracker 1, shown alone): pause, seek with
+  //    the slider, play; positions as the hub reports them, the pose by pixels.
+  await page.check('li[data-id="1"] input[data-action="visible"]');
+  await page.uncheck('li[data-id="7"] input[data-action="visible"]');
+  await page.waitForSelector('[data-testid="timeline"][data-sources="1"]', { timeout: 10000 });
+  const playback = async () => (await getJson('/api/playback')).trackers.find((t) => t.id === 1).playback;
+  const css1 = await page.locator('li[data-id="1"] .swatch').getAttribute('data-color');
+  check(!(await playback()).paused && (await page.getAttribute('[data-testid="pb-toggle"]', 'data-state')) === 'playing', 'timeline shows the BVH source playing');
+  await page.click('[data-testid="pb-toggle"]');
+  await until('the source to pause', async () => (await playback()).paused);
+  await page.waitForSelector('[data-testid="pb-toggle"][data-state="paused"]', { timeout: 5000 });
+  await waitFrames(5);
+  const heldA = await shot('08-paused-a.png');
+  const posA = (await playback()).position_s;
+  await waitFrames(15);
+  const heldB = await shot('09-paused-b.png');
+  const pb0 = await playback();
+  const still = differingPixels(heldA, heldB), blob1 = colorBlob(heldB, css1);
+  check(pb0.paused && pb0.position_s === posA, `pause holds the position (${posA.toFixed(3)} s)`);
+  check(blob1.n > 40 && still < 20, `paused skeleton drawn and still (${blob1.n} pixels in its colour, ${still} differ)`);
+
+  // Seek: click the slider's track far from the current position.
+  const [r0, r1] = pb0.range_s;
+  const aim = (posA - r0) / (r1 - r0) < 0.5 ? 0.8 : 0.2;
+  const box = await page.locator('[data-testid="pb-seek"]').boundingBox();
+  await page.mouse.click(box.x + box.width * aim, box.y + box.height / 2);
+  const fraction = Number(await page.inputValue('[data-testid="pb-seek"]')) / 1000;
+  const want = r0 + fraction * (r1 - r0);
+  check(Math.abs(fraction - aim) < 0.1, `slider took the click (${fraction.toFixed(3)}, aimed at ${aim})`);
+  await until('the source to be at the sought time', async () => Math.abs((await playback()).position_s - want) < 0.05);
+  const pb1 = await playback();
+  check(pb1.paused && Math.abs(pb1.position_s - want) < 0.05, `hub reports the sought position ${pb1.position_s.toFixed(3)} s (wanted ${want.toFixed(3)} s), still paused`);
+  await page.waitForFunction((w) => Math.abs(Number(document.querySelector('[data-testid="pb-time"]').dataset.position) - w) < 0.05, want, { timeout: 5000 });
+  check(true, `timeline shows it: "${await page.textContent('[data-testid="pb-time"]')}"`);
+  await waitFrames(10);
+  const sought = await shot('10-sought.png');
+  const posed = differingPixels(heldB, sought);
+  check(colorBlob(sought, css1).n > 40 && posed > 100, `the skeleton shows the sought pose (${posed} pixels differ)`);
+
+  // Play: the hub's position and the timeline move on from there.
+  await page.click('[data-testid="pb-toggle"]');
+  await until('the source to play on', async () => { const p = await playback(); return !p.paused && p.position_s > want + 0.3; });
+  const shown = Number(await page.getAttribute('[data-testid="pb-time"]', 'data-position'));
+  check(shown > want + 0.2, `playing again: the timeline advances (${want.toFixed(2)} -> ${shown.toFixed(2)} s)`);
+  await page.screenshot({ path: path.join(outDir, '11-timeline-page.png') });
+
+  // 5. Hub stops: the banner shows; hub returns: the page reconnects with tracker 7 restored.
   await stopHub(hub);
   await page.waitForSelector('[data-testid="banner"]:not(.hidden)', { timeout: 10000 });
   const banner = decodePng(await page.locator('[data-testid="banner"]').screenshot({ path: path.join(outDir, '05-banner.png') }));

@@ -6,6 +6,7 @@ import { el, paramField } from './forms.js';
 import { Sparkline } from './plot.js';
 import { trackerCss } from './colors.js';
 import { CapabilityPanels } from './panels.js';
+import { Timeline } from './timeline.js';
 
 const $ = (id) => document.getElementById(id);
 const view = new SpaceView($('view'));
@@ -281,5 +282,7 @@ const inspector = {
   },
 };
 
-// ---- calibration / recording -------------------------------------------------------------
-const panels = new CapabilityPanels($('calibration'), $('recording'), { api, log: addLogText, state });
+// ---- calibration / recording / playback ---------------------------------------------------------
+const timeline = new Timeline($('timeline'), { api, log: addLogText });
+const panels = new CapabilityPanels($('calibration'), $('recording'), { api, log: addLogText, state, timeline });
+window.__mh.timeline = timeline;
