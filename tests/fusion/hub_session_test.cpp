@@ -4,6 +4,8 @@
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/spdlog.h>
 
+#include <cmath>
+#include <map>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -49,6 +51,31 @@ class Collect : public core::Output {
   std::set<std::uint64_t> ids_;
 };
 
+// Each synthetic tracker's start time, from its first frame: it stamps frame k with
+// start + k / rate, so the two trackers' start skew (which adds to the time offset the
+// calibration must find) is known exactly, however loaded the machine is.
+class StartTimes : public core::Output {
+ public:
+  explicit StartTimes(std::map<core::TrackerId, double> rates) : rates_(std::move(rates)) {}
+  void on_frame(const core::Frame& f) override {
+    auto it = rates_.find(f.tracker_id);
+    if (it == rates_.end()) return;
+    std::lock_guard lock(m_);
+    if (!starts_.count(f.tracker_id))
+      starts_[f.tracker_id] = f.source_time_ns - std::llround(static_cast<double>(f.sequence) * 1e9 / it->second);
+  }
+  // Seconds tracker `b` started after tracker `a`.
+  double skew_s(core::TrackerId a, core::TrackerId b) {
+    std::lock_guard lock(m_);
+    return static_cast<double>(starts_.at(b) - starts_.at(a)) * 1e-9;
+  }
+
+ private:
+  std::map<core::TrackerId, double> rates_;
+  std::mutex m_;
+  std::map<core::TrackerId, std::int64_t> starts_;
+};
+
 // Polls `done` until true or `timeout`; waiting for wall-clock data to accumulate.
 template <typename F>
 bool wait_for(F done, std::chrono::seconds timeout) {
@@ -73,6 +100,9 @@ TEST(HubCalibration, SessionRecoversASimulatedTrackersFrameThenTheGroupFusesOneP
   auto fused = std::make_unique<Collect>(50);
   Collect* fused_out = fused.get();
   hub.add_output(hub::OutputConfig{.type = "test"}, std::move(fused));
+  auto starts = std::make_unique<StartTimes>(std::map<core::TrackerId, double>{{1, 120.0}, {2, 30.0}});
+  StartTimes* start_times = starts.get();
+  hub.add_output(hub::OutputConfig{.type = "test"}, std::move(starts));
 
   const nlohmann::json people = {{"people", 1}, {"motion", "walk"}, {"seed", 3}};
   hub::TrackerConfig a{.id = 1, .type = "synthetic", .params = people};
@@ -90,8 +120,8 @@ TEST(HubCalibration, SessionRecoversASimulatedTrackersFrameThenTheGroupFusesOneP
   ASSERT_TRUE(r.solved) << r.to_json().dump(2);
   EXPECT_LE(testing::rotation_error_deg(r.rotation, core::quat_from_euler_xyz_deg({0, 120, 0})), 0.5) << r.to_json().dump(2);
   EXPECT_LE((r.translation - Eigen::Vector3d(1.0, 0.5, -2.0)).norm(), 0.01) << r.to_json().dump(2);
-  // 60 ms of simulated latency plus however far apart the two trackers' threads started.
-  EXPECT_NEAR(r.time_offset, 0.06, 0.015) << r.to_json().dump(2);
+  // 60 ms of simulated latency plus however much later tracker 2's thread started.
+  EXPECT_NEAR(r.time_offset, 0.06 + start_times->skew_s(1, 2), 0.005) << r.to_json().dump(2);
   EXPECT_GT(session.progress().target_samples, 90u);
 
   hub.set_transform(2, session.transform_to_apply(core::TransformSpec{}, 0.0));
