@@ -29,6 +29,7 @@ PlaybackClock::PlaybackClock(const PlaybackSettings& s, double first_s, double e
   st.start = std::clamp(st.start, 0.0, end_ - kMinRangeS);
   st.end = std::clamp(st.end, st.start + kMinRangeS, end_);
   st.anchor_time = s.position_s >= 0 ? std::clamp(s.position_s, st.start, st.end) : st.start;
+  st.jump_s = st.anchor_time;
   st.speed = clamp_speed(s.speed);
   st.paused = s.start_paused;
   st.loop = s.loop;
@@ -46,6 +47,7 @@ PlaybackClock::State PlaybackClock::read() const {
     s.speed = speed_.load(std::memory_order_relaxed);
     s.start = range_start_.load(std::memory_order_relaxed);
     s.end = range_end_.load(std::memory_order_relaxed);
+    s.jump_s = jump_s_.load(std::memory_order_relaxed);
     s.seeks = seeks_.load(std::memory_order_relaxed);
     s.laps = laps_.load(std::memory_order_relaxed);
     s.paused = paused_.load(std::memory_order_relaxed);
@@ -65,6 +67,7 @@ void PlaybackClock::write(const State& s) {
   speed_.store(s.speed, std::memory_order_relaxed);
   range_start_.store(s.start, std::memory_order_relaxed);
   range_end_.store(s.end, std::memory_order_relaxed);
+  jump_s_.store(s.jump_s, std::memory_order_relaxed);
   seeks_.store(s.seeks, std::memory_order_relaxed);
   laps_.store(s.laps, std::memory_order_relaxed);
   paused_.store(s.paused, std::memory_order_relaxed);
@@ -115,6 +118,7 @@ PlaybackClock::Snapshot PlaybackClock::snapshot(std::int64_t now_ns) const {
   const State s = read();
   Snapshot out{};
   static_cast<Now&>(out) = now_of(s, now_ns);
+  out.jump_s = s.jump_s;
   out.speed = s.speed;
   out.loop = s.loop;
   out.started = s.started;
@@ -160,6 +164,7 @@ void PlaybackClock::seek(double t, std::int64_t now_ns) {
   std::lock_guard lock(mutex_);
   State s = reanchored(now_ns);
   s.anchor_time = std::clamp(t, s.start, s.end);
+  s.jump_s = s.anchor_time;
   ++s.seeks;
   write(s);
 }
@@ -184,6 +189,7 @@ void PlaybackClock::set_range(double start_s, double end_s, std::int64_t now_ns)
   s.start = std::clamp(start_s, 0.0, end_ - kMinRangeS);
   s.end = std::clamp(end_s, s.start + kMinRangeS, end_);
   if (s.anchor_time < s.start || s.anchor_time > s.end) s.anchor_time = s.start;
+  s.jump_s = s.anchor_time;
   ++s.seeks;
   write(s);
 }
@@ -366,30 +372,30 @@ void run_playback(TrackerContext& ctx, PlaybackClock& clock, PlaybackSource& src
     const std::size_t end = first_frame_from(src, s.range_end_s);      // one past its last
     const auto repeat_ns = static_cast<std::int64_t>(std::min(interval / s.speed, kPausedRepeatMaxS) * 1e9);
     if (s.seeks != seeks || s.laps > laps + 1) {
-      // Started, sought, range changed, or lapped more than once: the pose at the new time now.
+      // Started, sought, range changed, or lapped more than once: the pose at the jump's
+      // target now (if this loop noticed the jump promptly, else at the current time), then
+      // the frames due since, below.
       seeks = s.seeks;
       laps = s.laps;
-      cursor = std::clamp(first_frame_after(src, s.time_s), begin, end);
+      const bool prompt = s.jump_s <= s.time_s && (s.time_s - s.jump_s) / s.speed <= kMaxLagS;
+      cursor = std::clamp(first_frame_after(src, prompt ? s.jump_s : s.time_s), begin, end);
       if (cursor > begin)
         emit(cursor - 1);
       else if (s.paused && cursor < end)
         emit(cursor++);  // paused before the range's first frame: show that frame, not nothing
-    } else {
-      if (s.laps != laps) {
-        // Wrapped once: finish the lap (unless that is a stall's backlog), then from the start.
-        if (cursor < end &&
-            (s.time_s - s.range_start_s + s.range_end_s - src.time_s(cursor)) / s.speed <= kMaxLagS)
-          while (cursor < end) emit(cursor++);
-        laps = s.laps;
-        cursor = begin;
-      }
-      const std::size_t due_end = std::min(first_frame_after(src, s.time_s), end);
-      if (due_end > cursor) {
-        if ((s.time_s - src.time_s(cursor)) / s.speed > kMaxLagS) cursor = due_end - 1;
-        while (cursor < due_end) emit(cursor++);
-      } else if (s.paused && have_last && now - last_publish_ns >= repeat_ns) {
-        emit(last);
-      }
+    } else if (s.laps != laps) {
+      // Wrapped once: finish the lap (unless that is a stall's backlog), then from the start.
+      if (cursor < end && (s.time_s - s.range_start_s + s.range_end_s - src.time_s(cursor)) / s.speed <= kMaxLagS)
+        while (cursor < end) emit(cursor++);
+      laps = s.laps;
+      cursor = begin;
+    }
+    const std::size_t due_end = std::min(first_frame_after(src, s.time_s), end);
+    if (due_end > cursor) {
+      if ((s.time_s - src.time_s(cursor)) / s.speed > kMaxLagS) cursor = due_end - 1;
+      while (cursor < due_end) emit(cursor++);
+    } else if (s.paused && have_last && now - last_publish_ns >= repeat_ns) {
+      emit(last);
     }
     if (s.ended) return;  // not looping and at the range end: the tracker is Finished
     std::int64_t wake = now + kCommandPollNs;

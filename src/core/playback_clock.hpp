@@ -60,6 +60,7 @@ class PlaybackClock {
   Now now(std::int64_t now_ns) const;
 
   struct Snapshot : Now {
+    double jump_s;  // where the last jump (seek, range change, the start position) went
     double speed;
     bool loop;
     bool started;
@@ -94,6 +95,7 @@ class PlaybackClock {
     double anchor_time;
     double speed;
     double start, end;
+    double jump_s;              // the target of the last jump
     std::uint64_t seeks, laps;  // laps counted up to the anchor
     bool paused, loop, started;
   };
@@ -107,7 +109,7 @@ class PlaybackClock {
   std::mutex mutex_;  // serialises writers only
   std::atomic<std::uint64_t> seq_{0};
   std::atomic<std::int64_t> anchor_steady_{0};
-  std::atomic<double> anchor_time_{0}, speed_{1}, range_start_{0}, range_end_{0};
+  std::atomic<double> anchor_time_{0}, speed_{1}, range_start_{0}, range_end_{0}, jump_s_{0};
   std::atomic<std::uint64_t> seeks_{0}, laps_{0};
   std::atomic<bool> paused_{false}, loop_{false}, started_{false};
 };
@@ -152,7 +154,9 @@ class PlaybackSource : public PlaybackFrames {
 // The playback loop of a tracker's run(): publishes every frame in the clock's range when the
 // clock reaches its time, in order (frame-exact: none skipped unless the thread fell more than
 // 0.25 s behind, then it jumps rather than bursts); on a jump (seek, range, start) the frame at
-// the new time at once; across a loop wrap the remaining frames, then from the range start.
+// the jump's target at once (a seek to frame n shows n even if the loop notices it a few ms
+// later), then the frames due since; across a loop wrap the remaining frames, then from the
+// range start.
 // Starts the clock (start_once); a run that starts at the end of a non-looping clock first
 // seeks to the range start. Returns at the end of a non-looping range (the tracker is then
 // Finished) or on a stop request. Applies commands within 20 ms. No allocation, no locks

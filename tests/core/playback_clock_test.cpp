@@ -405,6 +405,23 @@ TEST(RunPlayback, AWrapFinishesTheLapThenStartsAgainFromTheRangeStart) {
             (std::vector<std::uint64_t>{3, 4, 5, 6, 3, 4, 5, 6, 3, 4}));
 }
 
+// Frames 1 ms apart: by the time the loop notices a seek the clock has moved on by a frame or
+// more, yet the sought frame is shown first, then its successors in order.
+TEST(RunPlayback, SeekWhilePlayingShowsTheSoughtFrameFirstThenItsSuccessors) {
+  testing::TrackerHarness h(std::make_unique<FakePlayback>(3000, 0.001, PlaybackSettings{}));
+  h.start();
+  h.collect(3);
+  std::string err;
+  ASSERT_TRUE(h.tracker().command("seek", {{"frame", 2000}}, err)) << err;
+  const std::size_t at = h.await_sequence(2000);
+  ASSERT_NE(at, SIZE_MAX) << "frame 2000 never published";
+  ASSERT_GT(at, 0u);
+  EXPECT_LT(h.frames()[at - 1].sequence, 1900u);  // reached by the jump, not by playing on
+  const auto& f = h.collect(at + 20);
+  ASSERT_GE(f.size(), at + 20);
+  for (std::size_t i = at; i < at + 20; ++i) EXPECT_EQ(f[i].sequence, 2000 + (i - at));
+}
+
 TEST(RunPlayback, SeekWhilePausedShowsThatFrameAtOnceAndHoldsIt) {
   testing::TrackerHarness h(std::make_unique<FakePlayback>(1000, 0.01, PlaybackSettings{}));
   h.start();
@@ -413,17 +430,8 @@ TEST(RunPlayback, SeekWhilePausedShowsThatFrameAtOnceAndHoldsIt) {
   ASSERT_TRUE(h.tracker().command("pause", {}, err)) << err;
   ASSERT_TRUE(h.tracker().command("seek", {{"frame", 600}}, err)) << err;
   // The first frame 600 arrives (the jump), then keep-alive repeats of it.
-  std::size_t n = h.frames().size();
-  std::size_t at = SIZE_MAX;
-  while (at == SIZE_MAX) {
-    const auto& f = h.collect(n + 1);
-    ASSERT_GT(f.size(), n) << "no frame after the seek";
-    for (; n < f.size(); ++n)
-      if (f[n].sequence == 600) {
-        at = n;
-        break;
-      }
-  }
+  const std::size_t at = h.await_sequence(600);
+  ASSERT_NE(at, SIZE_MAX) << "frame 600 never published";
   const auto& f = h.collect(at + 4);
   ASSERT_GE(f.size(), at + 4);
   for (std::size_t i = at; i < at + 4; ++i) EXPECT_EQ(f[i].sequence, 600u);

@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -70,6 +71,18 @@ class TrackerHarness {
     return frames_;
   }
   const std::vector<core::Frame>& frames() const { return frames_; }
+
+  // Collects frames until one with `sequence` has arrived at index `from` or later; returns
+  // its index, or SIZE_MAX if the tracker ended or nothing arrived within `timeout`.
+  std::size_t await_sequence(std::uint64_t sequence, std::size_t from = 0,
+                             std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+    for (std::size_t n = from;;) {
+      collect(n + 1, timeout);
+      if (frames_.size() <= n) return SIZE_MAX;
+      for (; n < frames_.size(); ++n)
+        if (frames_[n].sequence == sequence) return n;
+    }
+  }
 
  private:
   void drain() {

@@ -135,13 +135,11 @@ TEST(AzureKinectJsonTracker, SeekFrameJumpsDuringPlayback) {
   h.collect(3);
   std::string err;
   ASSERT_TRUE(h.tracker().command("seek", {{"frame", 700}}, err)) << err;
-  const auto& frames = h.collect(40);
-  std::size_t at = frames.size();
-  for (std::size_t i = 0; i < frames.size(); ++i)
-    if (frames[i].sequence == 800) {
-      at = i;
-      break;
-    }
+  // However many frames played before the seek (a loaded machine batches them), frame 800 follows.
+  const std::size_t at = h.await_sequence(800);
+  ASSERT_NE(at, SIZE_MAX) << "frame 800 never published";
+  ASSERT_GT(at, 0u);
+  const auto& frames = h.collect(at + 3);
   ASSERT_LT(at + 2, frames.size());
   EXPECT_EQ(frames[at + 1].sequence, 801u);
   EXPECT_EQ(frames[at + 2].sequence, 802u);
@@ -193,16 +191,6 @@ TEST(AzureKinectJsonTracker, PauseRepeatsTheHeldFrameAndResumeContinues) {
   EXPECT_EQ(f[i + 1].sequence, held + 2);
 }
 
-// Awaits the first published frame with `sequence` after frame index `from`; its index or SIZE_MAX.
-std::size_t await_sequence(testing::TrackerHarness& h, std::size_t from, std::uint64_t sequence) {
-  for (std::size_t n = from;;) {
-    const auto& f = h.collect(n + 1);
-    if (f.size() <= n) return SIZE_MAX;  // timed out or ended
-    for (; n < f.size(); ++n)
-      if (f[n].sequence == sequence) return n;
-  }
-}
-
 TEST(AzureKinectJsonTracker, PlaybackStatusCountsFromTheFirstTimestamp) {
   // 10 frames 20 ms apart from t = 5 s: 0.2 s long in the file's own time.
   const std::string path = write_file("status", 10, 20'000);
@@ -227,7 +215,7 @@ TEST(AzureKinectJsonTracker, SeekWhilePausedPublishesTheFrameAtThatTimeAndHoldsI
   std::string err;
   ASSERT_TRUE(h.tracker().command("pause", {}, err)) << err;
   ASSERT_TRUE(h.tracker().command("seek", {{"time", 4.005}}, err)) << err;  // between frames 400 and 401
-  const std::size_t at = await_sequence(h, 0, 500);                       // frame 400 has id 500
+  const std::size_t at = h.await_sequence(500);  // frame 400 has id 500
   ASSERT_NE(at, SIZE_MAX) << "the frame at 4.005 s was never published";
   EXPECT_EQ(h.frames()[at].source_time_ns, (5'000'000 + 400 * 10'000) * 1000ll);  // the device time
   const auto& f = h.collect(at + 4);

@@ -127,17 +127,17 @@ TEST(BvhTracker, SeekFrameMovesThePositionDuringPlayback) {
   h.collect(3);
   std::string err;
   ASSERT_TRUE(h.tracker().command("seek", {{"frame", 700}}, err)) << err;
-  const auto& frames = h.collect(40);
-  std::size_t at = frames.size();
-  for (std::size_t i = 0; i < frames.size(); ++i)
-    if (frames[i].sequence == 700) {
-      at = i;
-      break;
-    }
+  // However many frames played before the seek (a loaded machine batches them), frame 700 follows.
+  const std::size_t at = h.await_sequence(700);
+  ASSERT_NE(at, SIZE_MAX) << "frame 700 never published";
+  ASSERT_GT(at, 0u);
+  const auto& frames = h.collect(at + 3);
   ASSERT_LT(at + 2, frames.size());
   EXPECT_EQ(frames[at + 1].sequence, 701u);
   EXPECT_EQ(frames[at + 2].sequence, 702u);
-  EXPECT_LT(frames[at - 1].sequence, 100u);  // nothing in between was played
+  EXPECT_LT(frames[at - 1].sequence, 100u) << "frame 700 at index " << at << " of " << frames.size()
+                                           << "; first " << frames.front().sequence << ", dropped "
+                                           << h.stats().dropped.load();  // nothing in between was played
   EXPECT_GE(h.tracker().info()["frame"].get<int>(), 700);
 }
 
@@ -197,16 +197,6 @@ TEST(BvhTracker, PauseRepeatsTheHeldFrameAndResumeContinues) {
   EXPECT_FALSE(h.tracker().info()["playback"]["paused"].get<bool>());
 }
 
-// Awaits the first published frame with `sequence` after frame index `from`; its index or SIZE_MAX.
-std::size_t await_sequence(testing::TrackerHarness& h, std::size_t from, std::uint64_t sequence) {
-  for (std::size_t n = from;;) {
-    const auto& f = h.collect(n + 1);
-    if (f.size() <= n) return SIZE_MAX;  // timed out or ended
-    for (; n < f.size(); ++n)
-      if (f[n].sequence == sequence) return n;
-  }
-}
-
 TEST(BvhTracker, PlaybackStatusFollowsTheContract) {
   const std::string path = write_motion("status", 100, 0.01);
   auto t = make({{"file", path}, {"speed", 2.0}, {"start_time", 0.25}});
@@ -228,7 +218,7 @@ TEST(BvhTracker, SeekWhilePausedPublishesThatFrameAndThePositionStaysFrozen) {
   std::string err;
   ASSERT_TRUE(h.tracker().command("pause", {}, err)) << err;
   ASSERT_TRUE(h.tracker().command("seek", {{"time", 5.0}}, err)) << err;
-  const std::size_t at = await_sequence(h, 0, 500);
+  const std::size_t at = h.await_sequence(500);
   ASSERT_NE(at, SIZE_MAX) << "frame 500 never published";
   EXPECT_EQ(h.frames()[at].source_time_ns, 5'000'000'000);
   const double pos = h.tracker().info()["playback"]["position_s"].get<double>();
@@ -248,7 +238,7 @@ TEST(BvhTracker, RangeCommandLoopsWithinTheRange) {
   h.collect(2);
   std::string err;
   ASSERT_TRUE(h.tracker().command("range", {{"start", 2.0}, {"end", 2.05}}, err)) << err;
-  const std::size_t at = await_sequence(h, 0, 200);
+  const std::size_t at = h.await_sequence(200);
   ASSERT_NE(at, SIZE_MAX);
   const auto& f = h.collect(at + 11);
   ASSERT_GE(f.size(), at + 11);

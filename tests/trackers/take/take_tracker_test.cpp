@@ -81,8 +81,8 @@ TEST(TakeTracker, TrackersOfOneFileShareTheClockForPauseAndSeek) {
   ASSERT_TRUE(wait_until([&] { return a.collect(before + 1, 1s).size() > before && a.frames().back().sequence == 150; }));
   EXPECT_NEAR(a.tracker().info()["playback"]["position_s"].get<double>(), 3.002, 0.01);
   ASSERT_TRUE(a.tracker().command("resume", {}, err));
-  const std::size_t n = b.collect(b.frames().size() + 5).size();
-  EXPECT_GE(b.frames()[n - 1].sequence, 150u);
+  // b plays on from the seek too (its ring may still hold repeats of the frame it paused on).
+  EXPECT_NE(b.await_sequence(151), SIZE_MAX);
   EXPECT_FALSE(a.tracker().command("seek", {{"when", 1}}, err));
   EXPECT_NE(err.find("seek"), std::string::npos);
   EXPECT_FALSE(a.tracker().command("speed", {{"value", 0}}, err));
@@ -109,8 +109,8 @@ TEST(TakeTracker, PlaybackStatusAndRangeAreSharedByTheTrackersOfOneFile) {
   // Paused, both show the range's first frame; played, both stop at the range end.
   a.start();
   b.start();
-  ASSERT_EQ(a.collect(1).size(), 1u);
-  ASSERT_EQ(b.collect(1).size(), 1u);
+  ASSERT_FALSE(a.collect(1).empty());
+  ASSERT_FALSE(b.collect(1).empty());
   ASSERT_TRUE(a.tracker().command("play", {}, err)) << err;
   const auto& fa = a.collect(1000, 5s);
   const auto& fb = b.collect(1000, 5s);
