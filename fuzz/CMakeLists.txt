@@ -25,3 +25,8 @@ mh_add_fuzzer(fuzz_mmh fuzz_mmh.cpp "${SRC}/net/mmh_protocol.cpp")
 mh_add_fuzzer(fuzz_natnet fuzz_natnet.cpp "${SRC}/trackers/natnet/natnet_protocol.cpp")
 mh_add_fuzzer(fuzz_xsens fuzz_xsens.cpp "${SRC}/trackers/xsens/xsens_protocol.cpp" "${SRC}/core/math.cpp")
 mh_add_fuzzer(fuzz_vmc fuzz_vmc.cpp "${SRC}/trackers/vmc/vmc_protocol.cpp" "${SRC}/core/body_model.cpp" "${SRC}/core/math.cpp")
+# File readers: a user points a tracker at any file.
+mh_add_fuzzer(fuzz_bvh fuzz_bvh.cpp "${SRC}/trackers/bvh/bvh_parser.cpp" "${SRC}/trackers/bvh/bvh_mapping.cpp"
+              "${SRC}/trackers/bvh/bvh_pose.cpp" "${SRC}/core/params.cpp" "${SRC}/core/math.cpp")
+mh_add_fuzzer(fuzz_k4abt_json fuzz_k4abt_json.cpp "${SRC}/trackers/azure_kinect_json/k4abt_json.cpp"
+              "${SRC}/trackers/azure_kinect/k4abt_convert.cpp" "${SRC}/core/math.cpp")

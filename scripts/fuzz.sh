@@ -6,19 +6,42 @@ cd "$(dirname "$0")/.."
 seconds="${1:-60}"
 cmake -S fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build build-fuzz -j"$(nproc)"
-for target in fuzz_mmh fuzz_natnet fuzz_xsens fuzz_vmc; do
+
+# Copies the small test files matching the globs into a corpus (big ones would raise
+# libFuzzer's input length and slow every run).
+seed_small() {
+  local corpus=$1
+  shift
+  for f in "$@"; do
+    [[ -f $f && $(stat -c %s "$f") -le 16384 ]] && cp "$f" "$corpus/"
+  done
+  return 0
+}
+
+for target in fuzz_mmh fuzz_natnet fuzz_xsens fuzz_vmc fuzz_bvh fuzz_k4abt_json; do
   corpus="build-fuzz/corpus/$target"
   mkdir -p "$corpus"
-  # Seed the NatNet fuzzer with the real captures (prefixed with a version selector byte).
-  if [[ $target == fuzz_natnet ]]; then
-    i=0
-    for f in tests/data/natnet/*/*.bin tests/data/natnet/*.bin; do
-      [[ -f $f ]] || continue
-      for v in 4 5 6; do { printf "\\x0$v"; cat "$f"; } > "$corpus/seed_${i}_$v"; done
-      i=$((i + 1))
-    done
-  fi
+  extra=()
+  case $target in
+    fuzz_natnet)
+      # The real captures, prefixed with a version selector byte.
+      i=0
+      for f in tests/data/natnet/*/*.bin tests/data/natnet/*.bin; do
+        [[ -f $f ]] || continue
+        for v in 4 5 6; do { printf "\\x0$v"; cat "$f"; } > "$corpus/seed_${i}_$v"; done
+        i=$((i + 1))
+      done
+      ;;
+    fuzz_bvh)
+      seed_small "$corpus" tests/data/bvh/*.bvh
+      extra=(-max_len=16384)
+      ;;
+    fuzz_k4abt_json)
+      seed_small "$corpus" tests/data/azure_kinect/*.json tests/data/azure_kinect/bad/*.json
+      extra=(-max_len=16384)
+      ;;
+  esac
   echo "fuzz: $target for ${seconds}s"
-  (cd build-fuzz && "./$target" -max_total_time="$seconds" -timeout=10 -print_final_stats=1 "corpus/$target" 2>&1 | tail -4)
+  (cd build-fuzz && "./$target" -max_total_time="$seconds" -timeout=10 -print_final_stats=1 "${extra[@]}" "corpus/$target" 2>&1 | tail -4)
 done
 echo "fuzz: no findings"

@@ -1,0 +1,34 @@
+// libFuzzer: BVH files, from text to hub skeletons (parser, joint mapping, forward
+// kinematics and the skeleton builder: everything a `bvh` tracker does with a file).
+#include <cmath>
+#include <string_view>
+
+#include "core/params.hpp"
+#include "trackers/bvh/bvh_mapping.hpp"
+#include "trackers/bvh/bvh_parser.hpp"
+#include "trackers/bvh/bvh_pose.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace mh::trackers::bvh;
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  BvhMotion m;
+  try {
+    m = parse(text, "fuzz.bvh");
+  } catch (const BvhError&) {
+    return 0;  // rejected with a located message: the expected outcome for garbage
+  }
+  if (m.joints.empty() || m.frame_count == 0 || !(m.frame_time > 0))
+    __builtin_trap();  // parse() promised a playable motion
+  JointMapping map;
+  try {
+    map = build_mapping(m, "auto", {});
+  } catch (const mh::core::ConfigError&) {
+    return 0;  // too few recognisable joints
+  }
+  const double height = rest_height(m, UpAxis::Y);
+  const PoseOptions opt{.scale = guess_scale(height).scale, .up = UpAxis::Y, .rest = RestPose::Auto};
+  SkeletonBuilder builder(m, map, opt);
+  mh::core::Skeleton s;
+  for (std::size_t f : {std::size_t{0}, m.frame_count - 1}) builder.build(f, s);
+  return 0;
+}
