@@ -21,23 +21,34 @@ Waker::Waker() : fd_(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)) {
 Waker::~Waker() { ::close(fd_); }
 
 void Waker::notify() {
-  if (armed_.exchange(true, std::memory_order_acq_rel)) return;
+  // acq_rel: releases the caller's writes (e.g. a ring commit) to the consumer's
+  // exchange in wait_for, which acquires them.
+  if (state_.exchange(kPending, std::memory_order_acq_rel) != kSleeping) return;
   const std::uint64_t one = 1;
   [[maybe_unused]] auto n = ::write(fd_, &one, sizeof one);
 }
 
 bool Waker::wait_for(std::chrono::nanoseconds timeout) {
+  // Notified while awake: consume it without a syscall. Producers only ever store
+  // kPending, so this loop ends within a few tries.
+  std::uint32_t s = state_.load(std::memory_order_acquire);
+  for (;;) {
+    if (s == kPending) {
+      if (state_.compare_exchange_weak(s, kAwake, std::memory_order_acq_rel, std::memory_order_acquire)) return true;
+    } else if (state_.compare_exchange_weak(s, kSleeping, std::memory_order_acq_rel, std::memory_order_acquire)) {
+      break;
+    }
+  }
   pollfd p{fd_, POLLIN, 0};
   const auto ms = std::chrono::ceil<std::chrono::milliseconds>(timeout).count();
   const int r = ::poll(&p, 1, static_cast<int>(ms < 0 ? 0 : ms));
-  if (r <= 0) return false;
-  std::uint64_t v = 0;
-  [[maybe_unused]] auto n = ::read(fd_, &v, sizeof v);
-  // Disarm after draining: a notify racing with this sees armed_=false and writes again.
-  // An RMW (not a store) so this synchronises with the last notifier's exchange and the
-  // caller's following reads see everything that notifier published.
-  armed_.exchange(false, std::memory_order_acq_rel);
-  return true;
+  if (r > 0) {
+    std::uint64_t v = 0;
+    [[maybe_unused]] auto n = ::read(fd_, &v, sizeof v);
+  }
+  // kPending: some notify() came since we announced sleeping (it wrote the eventfd, which
+  // we drained above, or it is about to; a late write only costs one spurious wake-up).
+  return state_.exchange(kAwake, std::memory_order_acq_rel) == kPending;
 }
 
 #else

@@ -1,8 +1,11 @@
 // Wakes one sleeping consumer thread from any number of producers, without a shared lock.
 //
 // Thread-safety: notify() from any thread; wait_for() from the single consumer.
-// On Linux this is an eventfd (one write syscall per notify, coalesced by the kernel);
-// elsewhere an atomic flag plus condition variable.
+// On Linux this is an eventfd behind a three-state word (awake / pending / sleeping): a
+// notify() while the consumer is awake only marks the word (one atomic exchange, no
+// syscall), and the consumer's next wait_for() returns at once without sleeping. Only a
+// notify() that finds the consumer sleeping writes the eventfd. Elsewhere an atomic flag
+// plus condition variable.
 #pragma once
 
 #include <atomic>
@@ -23,14 +26,21 @@ class Waker {
   Waker(const Waker&) = delete;
   Waker& operator=(const Waker&) = delete;
 
+  // Everything the caller wrote before notify() is visible to the consumer once its
+  // wait_for() returns (or its next one does, if it was awake).
   void notify();
-  // Sleeps until notified or the timeout passes. Returns true if notified.
+  // Sleeps until notified or the timeout passes. Returns true if notified (a notify()
+  // since the previous wait_for() returned counts, even if it came while awake).
   bool wait_for(std::chrono::nanoseconds timeout);
 
  private:
 #if defined(__linux__)
+  enum State : std::uint32_t { kAwake = 0, kPending = 1, kSleeping = 2 };
   int fd_ = -1;
-  std::atomic<bool> armed_{false};  // skips the syscall while a wake is already pending
+  // One word, so a notify() and the consumer's going to sleep are totally ordered: a
+  // notify() either sees kSleeping (and writes the eventfd) or leaves kPending, which
+  // the consumer sees before it sleeps. No wake-up is lost either way.
+  std::atomic<std::uint32_t> state_{kAwake};
 #else
   std::mutex mutex_;
   std::condition_variable cv_;

@@ -1,7 +1,9 @@
 # mh_net: UDP sockets and addresses shared by network trackers and outputs, and the MMH
-# OSC wire format (encoder/decoder) shared by the mmh-osc output and tracker.
+# OSC wire format (encoder/decoder) shared by the mmh-osc output and tracker, and the
+# batched receive loop shared by the UDP trackers.
 add_library(mh_net STATIC
   mmh_protocol.cpp
+  udp_receiver.cpp
   udp_socket.cpp
 )
 target_include_directories(mh_net PUBLIC "${PROJECT_SOURCE_DIR}/src")

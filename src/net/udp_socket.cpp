@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <algorithm>
 #include <charconv>
 #include <cstring>
 
@@ -198,6 +199,41 @@ SendResult UdpSocket::send_to(const void* data, std::size_t size, const Endpoint
     if (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS) return {SendStatus::WouldBlock, errno};
     return {SendStatus::Error, errno};
   }
+}
+
+std::size_t UdpSocket::send_batch(std::span<const OutDatagram> datagrams, const Endpoint& to,
+                                  std::span<SendResult> results) noexcept {
+  constexpr std::size_t kChunk = 32;  // per sendmmsg; on the stack
+  const sockaddr_in sa = to.to_sockaddr();
+  mmsghdr msgs[kChunk];
+  iovec iov[kChunk];
+  const std::size_t total = std::min(datagrams.size(), results.size());
+  std::size_t sent = 0, next = 0;
+  while (next < total) {
+    const std::size_t n = std::min(kChunk, total - next);
+    for (std::size_t i = 0; i < n; ++i) {
+      iov[i] = {const_cast<void*>(datagrams[next + i].data), datagrams[next + i].size};
+      msgs[i] = mmsghdr{};
+      msgs[i].msg_hdr.msg_name = const_cast<sockaddr_in*>(&sa);
+      msgs[i].msg_hdr.msg_namelen = sizeof(sa);
+      msgs[i].msg_hdr.msg_iov = &iov[i];
+      msgs[i].msg_hdr.msg_iovlen = 1;
+    }
+    const int r = ::sendmmsg(fd_, msgs, static_cast<unsigned>(n), MSG_DONTWAIT | MSG_NOSIGNAL);
+    if (r > 0) {
+      for (int i = 0; i < r; ++i) results[next + static_cast<std::size_t>(i)] = {};
+      next += static_cast<std::size_t>(r);
+      sent += static_cast<std::size_t>(r);
+      continue;
+    }
+    // The first datagram of the chunk failed (sendmmsg reports errors only for the first).
+    if (r < 0 && errno == EINTR) continue;
+    const int err = r < 0 ? errno : EAGAIN;
+    const bool would_block = err == EAGAIN || err == EWOULDBLOCK || err == ENOBUFS;
+    results[next] = {would_block ? SendStatus::WouldBlock : SendStatus::Error, err};
+    ++next;
+  }
+  return sent;
 }
 
 RecvResult UdpSocket::recv(void* buf, std::size_t cap, std::chrono::milliseconds timeout) noexcept {

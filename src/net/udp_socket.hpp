@@ -86,6 +86,12 @@ struct RecvResult {
   int error = 0;  // errno when status == Error
 };
 
+// One datagram to send with UdpSocket::send_batch.
+struct OutDatagram {
+  const void* data = nullptr;
+  std::size_t size = 0;
+};
+
 // An owned IPv4 UDP socket (O_NONBLOCK). Move-only; closes on destruction.
 // Thread-safety: one thread may send while another receives; otherwise not thread-safe.
 class UdpSocket {
@@ -105,6 +111,11 @@ class UdpSocket {
 
   // Non-blocking sendto. A full send buffer is WouldBlock, never a wait.
   SendResult send_to(const void* data, std::size_t size, const Endpoint& to) noexcept;
+  // Non-blocking send of every datagram in `datagrams` to `to`, in order, with as few
+  // sendmmsg calls as they allow (one when all go through). results[i] (results.size()
+  // >= datagrams.size()) says how datagram i went; returns how many were sent.
+  std::size_t send_batch(std::span<const OutDatagram> datagrams, const Endpoint& to,
+                         std::span<SendResult> results) noexcept;
 
   // Waits up to `timeout` (0 = do not wait) for a datagram and stores it in `buf`.
   // A datagram larger than `cap` is reported as Truncated with its real size.

@@ -9,17 +9,14 @@
 #include <cstring>
 #include <string>
 
+#include "support/udp_loopback.hpp"
+
 namespace mh::net {
 namespace {
 
 using namespace std::chrono_literals;
 
-UdpSocket loopback_receiver() {
-  BindOptions o;
-  o.address = "127.0.0.1";
-  o.port = 0;
-  return UdpSocket::bind_receiver(o);
-}
+using testing::loopback_receiver;
 
 std::string error_of(const std::function<void()>& f) {
   try {

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cstring>
 #include <limits>
@@ -113,25 +114,31 @@ void MmhOscOutput::on_frame(const core::Frame& frame) {
   }
   bump(frames_);
   const auto frame_index = static_cast<std::int32_t>(static_cast<std::uint32_t>(frame.sequence));
-  for (std::size_t i = 0; i < frame.skeleton_count; ++i) {
+  // Encode the whole frame first, then hand each destination all of its datagrams in one
+  // sendmmsg: one syscall per frame and destination instead of one per skeleton.
+  const std::size_t count = std::min<std::size_t>(frame.skeleton_count, kMaxDatagrams);
+  for (std::size_t i = 0; i < count; ++i) {
     const core::Skeleton& s = frame.skeletons[i];
     // 65535*1000+999 still fits an int32: the documented id scheme never overflows here.
     static_assert(std::int64_t{std::numeric_limits<core::TrackerId>::max()} * 1000 + core::kMaxSkeletonId <=
                   std::numeric_limits<std::int32_t>::max());
     const auto wire_id = static_cast<std::int32_t>(std::int32_t{frame.tracker_id} * 1000 + s.id);
-    const std::size_t n = mmh::encode(s, wire_id, s.posture, frame_index,
-                                      config_.layout, buf_, sizeof(buf_));
-    bump(skeletons_);
-    for (const auto& to : config_.destinations) {
-      const auto r = socket_.send_to(buf_, n, to);
-      if (r.status == net::SendStatus::Ok) {
-        bump(datagrams_);
-        bump(bytes_, n);
-      } else {
-        count_send_failure(r, to);
-      }
+    const std::size_t n = mmh::encode(s, wire_id, s.posture, frame_index, config_.layout, bufs_[i], sizeof(bufs_[i]));
+    out_[i] = {bufs_[i], n};
+  }
+  bump(skeletons_, count);
+  if (count == 0) return;
+  for (const auto& to : config_.destinations) {
+    const std::size_t sent = socket_.send_batch(std::span(out_.data(), count), to, std::span(results_.data(), count));
+    bump(datagrams_, sent);
+    for (std::size_t i = 0; i < count; ++i) {
+      if (results_[i].status == net::SendStatus::Ok) bump(bytes_, out_[i].size);
+      else count_send_failure(results_[i], to);
     }
-    if (frame.receive_time_ns > 0) latency_.record(core::now_ns() - frame.receive_time_ns);
+  }
+  if (frame.receive_time_ns > 0) {
+    const std::int64_t latency = core::now_ns() - frame.receive_time_ns;
+    for (std::size_t i = 0; i < count; ++i) latency_.record(latency);  // one sample per skeleton, as before
   }
 }
 

@@ -4,9 +4,10 @@
 // host:port. Unicast, broadcast (255.255.255.255 or a local directed broadcast address,
 // detected, or forced with `broadcast`) and multicast (224.0.0.0/4, `ttl`) all work from
 // the one socket. Thread-safety: on_frame/start/stop on the hub thread; status() and
-// destinations() from any thread.
+// destinations() from any thread. A frame's datagrams leave in one sendmmsg per destination.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <bitset>
 #include <vector>
@@ -50,7 +51,11 @@ class MmhOscOutput : public core::Output {
   Config config_;
   std::bitset<65536> wanted_;  // tracker ids to send, when config_.trackers is not empty
   net::UdpSocket socket_;
-  alignas(8) char buf_[net::mmh::kDatagramSize];
+  // One encoded datagram per skeleton of the frame being sent (hub thread only).
+  static constexpr std::size_t kMaxDatagrams = core::kMaxSkeletonsPerFrame;
+  alignas(8) char bufs_[kMaxDatagrams][net::mmh::kDatagramSize];
+  std::array<net::OutDatagram, kMaxDatagrams> out_{};
+  std::array<net::SendResult, kMaxDatagrams> results_{};
 
   std::atomic<std::uint64_t> frames_{0}, skeletons_{0}, datagrams_{0}, bytes_{0};
   std::atomic<std::uint64_t> send_errors_{0}, dropped_{0}, filtered_{0};

@@ -16,6 +16,8 @@ namespace mmh = net::mmh;
 namespace {
 // Larger than any MMH datagram, so an oversize one is seen as such and not as truncated.
 constexpr std::size_t kRecvBufferSize = 2048;
+// Datagrams taken per recvmmsg: a sender frame of up to 16 bodies in one syscall.
+constexpr std::size_t kRecvBatch = 16;
 // A forward jump larger than this is a sender restart, not lost frames.
 constexpr std::uint32_t kMaxGap = 1u << 20;
 constexpr auto kPollInterval = std::chrono::milliseconds(100);  // stop-token latency bound
@@ -49,7 +51,7 @@ Config parse_config(const core::Params& params) {
   return c;
 }
 
-MmhOscTracker::MmhOscTracker(Config config) : config_(std::move(config)) {
+MmhOscTracker::MmhOscTracker(Config config) : config_(std::move(config)), batch_(kRecvBufferSize, kRecvBatch) {
   try {
     socket_ = net::UdpSocket::bind_receiver(config_.bind);
   } catch (const net::NetError& e) {
@@ -59,68 +61,45 @@ MmhOscTracker::MmhOscTracker(Config config) : config_(std::move(config)) {
   local_ = socket_.local_endpoint();
 }
 
-void MmhOscTracker::discard_queued() {
-  char buf[kRecvBufferSize];
-  for (int i = 0; i < 100000; ++i) {
-    const auto r = socket_.recv(buf, sizeof(buf), std::chrono::milliseconds(0));
-    if (r.status == net::RecvStatus::Timeout || r.status == net::RecvStatus::Error) break;
-  }
-}
-
 void MmhOscTracker::run(core::TrackerContext& ctx) {
   // Datagrams queued while a previous run was stopped are stale; the first run keeps
   // what arrived since construction (milliseconds old).
-  if (runs_++ > 0) discard_queued();
+  if (runs_++ > 0) net::discard_queued(socket_);
   open_ = false;
   frame_ = nullptr;
 
-  alignas(8) char buf[kRecvBufferSize];
-  mmh::Decoded decoded;
-  char why[256];
-  while (!ctx.stop_requested()) {
-    // While a frame is open, only drain what is already queued; once empty, publish.
-    const auto r = socket_.recv(buf, sizeof(buf), open_ ? std::chrono::milliseconds(0) : kPollInterval);
-    if (r.status == net::RecvStatus::Timeout) {
-      if (open_) flush(ctx);
-      continue;
+  struct Handler {
+    MmhOscTracker& self;
+    core::TrackerContext& ctx;
+    mmh::Decoded decoded;
+    // While a frame is open, only take what is already queued; once empty, publish.
+    std::chrono::milliseconds wait() const { return self.open_ ? std::chrono::milliseconds(0) : kPollInterval; }
+    void on_idle() {
+      if (self.open_) self.flush(ctx);
     }
-    if (r.status == net::RecvStatus::Error) {
-      if (open_) flush(ctx);
-      const auto res = fmt::format_to_n(why, sizeof(why) - 1, "receive failed: {}", std::strerror(r.error));
-      *res.out = '\0';
-      ctx.report_error(why);
-      // Avoid spinning on a persistent socket error.
-      ctx.sleep_until(core::Clock::now() + std::chrono::milliseconds(10));
-      continue;
+    void on_datagram(const net::Datagram& d) {
+      self.last_sender_.store((std::uint64_t{d.from.ip} << 16) | d.from.port, std::memory_order_relaxed);
+      const auto result = mmh::decode_into(d.chars(), d.size, self.config_.layout, decoded);
+      if (!result.ok()) return self.report_bad(ctx, result, d);
+      self.handle(ctx, decoded, d.arrival_ns);
     }
-    const std::int64_t arrival = core::now_ns();
-    datagrams_.store(datagrams_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-    last_sender_.store((std::uint64_t{r.from.ip} << 16) | r.from.port, std::memory_order_relaxed);
-
-    char ip[16];
-    if (r.status == net::RecvStatus::Truncated) {
-      const auto res = fmt::format_to_n(why, sizeof(why) - 1, "oversized datagram ({} bytes) from {}:{}",
-                                        r.datagram_size, r.from.format_ip(ip, sizeof(ip)), r.from.port);
-      *res.out = '\0';
-      ctx.report_malformed(why);
-      continue;
-    }
-    const auto result = mmh::decode_into(buf, r.size, config_.layout, decoded);
-    if (!result.ok()) {
-      const bool joint = result.joint >= 0 && result.joint < static_cast<int>(core::kJointCount);
-      const bool detail = !result.detail.empty();
-      const auto res = fmt::format_to_n(why, sizeof(why) - 1, "{}{}{}{}{}{}, {} bytes from {}:{}",
-                                        mmh::describe(result.error), detail ? " (" : "", result.detail,
-                                        detail ? ")" : "", joint ? " at joint " : "",
-                                        joint ? core::kJoints[result.joint].name : std::string_view(), r.size,
-                                        r.from.format_ip(ip, sizeof(ip)), r.from.port);
-      *res.out = '\0';
-      ctx.report_malformed(why);
-      continue;
-    }
-    handle(ctx, decoded, arrival);
-  }
+  } handler{*this, ctx, {}};
+  net::receive_loop(ctx, socket_, batch_, handler);
   if (open_) flush(ctx);
+}
+
+void MmhOscTracker::report_bad(core::TrackerContext& ctx, const mmh::DecodeResult& result, const net::Datagram& d) {
+  char why[256];
+  char ip[16];
+  const bool joint = result.joint >= 0 && result.joint < static_cast<int>(core::kJointCount);
+  const bool detail = !result.detail.empty();
+  const auto res = fmt::format_to_n(why, sizeof(why) - 1, "{}{}{}{}{}{}, {} bytes from {}:{}",
+                                    mmh::describe(result.error), detail ? " (" : "", result.detail,
+                                    detail ? ")" : "", joint ? " at joint " : "",
+                                    joint ? core::kJoints[result.joint].name : std::string_view(), d.size,
+                                    d.from.format_ip(ip, sizeof(ip)), d.from.port);
+  *res.out = '\0';
+  ctx.report_malformed(why);
 }
 
 void MmhOscTracker::handle(core::TrackerContext& ctx, const mmh::Decoded& d, std::int64_t arrival_ns) {
@@ -177,7 +156,7 @@ nlohmann::json MmhOscTracker::info() const {
       {"bound", local_.to_string()},
       {"port", local_.port},
       {"quaternion_layout", std::string(mmh::name(config_.layout))},
-      {"datagrams", datagrams_.load(std::memory_order_relaxed)},
+      {"datagrams", batch_.datagrams()},
   };
   if (!config_.bind.multicast_group.empty()) j["multicast_group"] = config_.bind.multicast_group;
   const std::uint64_t last = last_sender_.load(std::memory_order_relaxed);

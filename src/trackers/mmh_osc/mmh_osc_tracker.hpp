@@ -20,6 +20,7 @@
 
 #include "core/tracker.hpp"
 #include "net/mmh_protocol.hpp"
+#include "net/udp_receiver.hpp"
 #include "net/udp_socket.hpp"
 
 namespace mh::trackers::mmh_osc {
@@ -46,11 +47,12 @@ class MmhOscTracker : public core::Tracker {
   void handle(core::TrackerContext& ctx, const net::mmh::Decoded& d, std::int64_t arrival_ns);
   void flush(core::TrackerContext& ctx);
   void count_gap(core::TrackerContext& ctx, std::int32_t sender, std::int32_t frame_index);
-  void discard_queued();
+  void report_bad(core::TrackerContext& ctx, const net::mmh::DecodeResult& result, const net::Datagram& d);
 
   Config config_;
   net::UdpSocket socket_;
   net::Endpoint local_;
+  net::DatagramBatch batch_;  // receive buffers, allocated here
   int runs_ = 0;
 
   // The sender frame being grouped (tracker thread only).
@@ -66,7 +68,6 @@ class MmhOscTracker : public core::Tracker {
   std::array<SenderIndex, 32> senders_{};
   std::size_t next_sender_slot_ = 0;
 
-  std::atomic<std::uint64_t> datagrams_{0};
   std::atomic<std::uint64_t> last_sender_{0};  // ip << 16 | port, 0 = none yet
 };
 

@@ -21,7 +21,8 @@ constexpr auto kPollInterval = std::chrono::milliseconds(100);  // stop-token la
 constexpr std::int64_t kRetryNs = 1'000'000'000;                 // connect / model request retry
 constexpr std::int64_t kSilenceNs = 2'000'000'000;               // server silent: ping again
 constexpr std::uint32_t kMaxGap = 1u << 20;                      // larger jumps are restarts
-constexpr int kDrainLimit = 256;                                 // datagrams per socket per wake-up
+constexpr std::size_t kDrainLimit = 256;                         // datagrams per socket per wake-up
+constexpr std::size_t kRecvBatch = 4;                            // datagrams per recvmmsg
 
 std::uint32_t pack(Version v) {
   return (std::uint32_t{v.major} << 24) | (std::uint32_t{v.minor} << 16) | (std::uint32_t{v.build} << 8) | v.revision;
@@ -117,7 +118,7 @@ Config parse_config(const core::Params& params) {
 
 NatNetTracker::NatNetTracker(Config config)
     : config_(std::move(config)),
-      buf_(std::make_unique<std::uint8_t[]>(kMaxPacketSize)),
+      batch_(kMaxPacketSize, kRecvBatch),
       frame_(std::make_unique<FrameOfData>()),
       model_(std::make_unique<ModelDef>()),
       model_scratch_(std::make_unique<ModelDef>()) {
@@ -204,7 +205,6 @@ void NatNetTracker::request_model() {
 }
 
 void NatNetTracker::run(core::TrackerContext& ctx) {
-  std::uint8_t* buf = buf_.get();
   const std::int64_t start = core::now_ns();
   next_connect_ns_ = start;
   next_model_ns_ = start;
@@ -215,7 +215,6 @@ void NatNetTracker::run(core::TrackerContext& ctx) {
   pollfd fds[2] = {{data_.fd(), POLLIN, 0}, {command_.fd(), POLLIN, 0}};
   net::UdpSocket* socks[2] = {&data_, &command_};
   char why[160];
-
   while (!ctx.stop_requested()) {
     const std::int64_t now = core::now_ns();
     // Connect until the server answers; ping again when it has gone quiet.
@@ -247,27 +246,19 @@ void NatNetTracker::run(core::TrackerContext& ctx) {
     }
     for (int s = 0; s < 2; ++s) {
       if (!(fds[s].revents & (POLLIN | POLLERR))) continue;
-      for (int k = 0; k < kDrainLimit; ++k) {
-        const auto r = socks[s]->recv(buf, kMaxPacketSize, std::chrono::milliseconds(0));
-        if (r.status == net::RecvStatus::Timeout) break;
-        if (r.status == net::RecvStatus::Error) {
+      for (std::size_t k = 0; k < kDrainLimit; k += batch_.capacity()) {
+        const auto st = batch_.receive(*socks[s], std::chrono::milliseconds(0));
+        if (st == net::RecvStatus::Timeout) break;
+        if (st == net::RecvStatus::Error) {
           // ICMP port unreachable from a server that is not up yet lands here; not fatal.
-          if (r.error != ECONNREFUSED) {
-            const auto res = fmt::format_to_n(why, sizeof(why) - 1, "receive failed: {}", std::strerror(r.error));
-            *res.out = '\0';
-            ctx.report_error(why);
-          }
+          if (batch_.error() != ECONNREFUSED) net::report_receive_error(ctx, batch_.error());
           break;
         }
-        const std::int64_t arrival = core::now_ns();
-        datagrams_.fetch_add(1, std::memory_order_relaxed);
-        if (r.status == net::RecvStatus::Truncated) {
-          const auto res = fmt::format_to_n(why, sizeof(why) - 1, "oversized datagram ({} bytes)", r.datagram_size);
-          *res.out = '\0';
-          ctx.report_malformed(why);
-          continue;
+        for (const net::Datagram& d : batch_) {
+          if (d.truncated) net::report_oversized(ctx, d);
+          else handle(ctx, d.data, d.size, d.arrival_ns);
         }
-        handle(ctx, buf, r.size, arrival);
+        if (batch_.drained()) break;
       }
     }
   }
@@ -483,7 +474,7 @@ nlohmann::json NatNetTracker::info() const {
       {"version_forced", !config_.version_auto},
       {"bone_coordinates", config_.bone_coordinates == BoneCoordinates::Local ? "local" : "global"},
       {"up_axis", config_.up_axis == UpAxis::Y ? "y" : "z"},
-      {"datagrams", datagrams_.load(std::memory_order_relaxed)},
+      {"datagrams", batch_.datagrams()},
       {"frames_before_version", frames_before_version_.load(std::memory_order_relaxed)},
       {"model_requests", model_requests_.load(std::memory_order_relaxed)},
       {"unknown_skeleton_frames", unknown_skeleton_frames_.load(std::memory_order_relaxed)},

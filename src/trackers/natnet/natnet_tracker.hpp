@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "core/tracker.hpp"
+#include "net/udp_receiver.hpp"
 #include "net/udp_socket.hpp"
 #include "trackers/natnet/natnet_protocol.hpp"
 #include "trackers/natnet/natnet_skeleton.hpp"
@@ -96,7 +97,7 @@ class NatNetTracker : public core::Tracker {
   std::int64_t next_connect_ns_ = 0, next_model_ns_ = 0, last_heard_ns_ = 0, next_keepalive_ns_ = 0;
   bool have_frame_number_ = false;
   std::uint32_t last_frame_number_ = 0;
-  std::unique_ptr<std::uint8_t[]> buf_;  // one datagram, kMaxPacketSize
+  net::DatagramBatch batch_;  // receive buffers (kMaxPacketSize each), allocated here
   std::unique_ptr<FrameOfData> frame_;
   std::unique_ptr<ModelDef> model_, model_scratch_;
   std::array<SkeletonModel, kMaxSkeletons> models_{};
@@ -112,7 +113,7 @@ class NatNetTracker : public core::Tracker {
   // Status, read by info().
   std::atomic<bool> connected_{false}, model_received_{false};
   std::atomic<std::uint32_t> data_version_{0};  // major<<24 | minor<<16 | build<<8 | revision
-  std::atomic<std::uint64_t> datagrams_{0}, frames_before_version_{0}, model_requests_{0};
+  std::atomic<std::uint64_t> frames_before_version_{0}, model_requests_{0};
   std::atomic<std::uint64_t> unknown_skeleton_frames_{0};
   std::atomic<std::int64_t> last_frame_number_seen_{-1};
   std::atomic<std::uint32_t> skeletons_seen_{0}, rigid_bodies_seen_{0}, labeled_markers_seen_{0};

@@ -15,6 +15,7 @@ using core::ParamType;
 namespace {
 // VMC bundles with every humanoid bone, fingers and blend shapes stay well below this.
 constexpr std::size_t kRecvBufferSize = 64 * 1024;
+constexpr std::size_t kRecvBatch = 4;  // datagrams per recvmmsg (unbundled senders send many small ones)
 constexpr auto kPollInterval = std::chrono::milliseconds(100);
 // An unbundled frame is closed when no datagram followed for this long.
 constexpr auto kSettle = std::chrono::milliseconds(5);
@@ -56,7 +57,7 @@ Config parse_config(const core::Params& params) {
   return c;
 }
 
-VmcTracker::VmcTracker(Config config) : config_(std::move(config)), buffer_(kRecvBufferSize) {
+VmcTracker::VmcTracker(Config config) : config_(std::move(config)), batch_(kRecvBufferSize, kRecvBatch) {
   try {
     socket_ = net::UdpSocket::bind_receiver(config_.bind);
   } catch (const net::NetError& e) {
@@ -82,76 +83,64 @@ VmcTracker::Sender* VmcTracker::sender_for(std::uint64_t key, std::int64_t now_n
 }
 
 void VmcTracker::run(core::TrackerContext& ctx) {
-  if (runs_++ > 0) {
-    char drop[64];
-    for (int i = 0; i < 100000; ++i) {
-      const auto r = socket_.recv(drop, sizeof(drop), std::chrono::milliseconds(0));
-      if (r.status == net::RecvStatus::Timeout || r.status == net::RecvStatus::Error) break;
-    }
-  }
+  if (runs_++ > 0) net::discard_queued(socket_);  // datagrams queued while stopped are stale
   for (auto& s : senders_) s.pending = false;
-  char* buf = buffer_.data();
-  char why[200];
-  while (!ctx.stop_requested()) {
-    bool any_pending = false;
-    for (const auto& s : senders_) any_pending |= s.pending;
-    const auto r = socket_.recv(buf, kRecvBufferSize, any_pending ? kSettle : kPollInterval);
-    if (r.status == net::RecvStatus::Timeout) {
-      for (auto& s : senders_)
-        if (s.pending) publish(ctx, s);
-      continue;
+  struct Handler {
+    VmcTracker& self;
+    core::TrackerContext& ctx;
+    std::chrono::milliseconds wait() const {
+      bool any_pending = false;
+      for (const auto& s : self.senders_) any_pending |= s.pending;
+      return any_pending ? kSettle : kPollInterval;
     }
-    if (r.status == net::RecvStatus::Error) {
-      const auto res = fmt::format_to_n(why, sizeof(why) - 1, "receive failed: {}", std::strerror(r.error));
-      *res.out = '\0';
-      ctx.report_error(why);
-      ctx.sleep_until(core::Clock::now() + std::chrono::milliseconds(10));
-      continue;
+    void on_idle() {
+      for (auto& s : self.senders_)
+        if (s.pending) self.publish(ctx, s);
     }
-    const std::int64_t arrival = core::now_ns();
-    datagrams_.fetch_add(1, std::memory_order_relaxed);
-    char ip[16];
-    if (r.status == net::RecvStatus::Truncated) {
-      const auto res = fmt::format_to_n(why, sizeof(why) - 1, "oversized datagram ({} bytes) from {}:{}",
-                                        r.datagram_size, r.from.format_ip(ip, sizeof(ip)), r.from.port);
-      *res.out = '\0';
-      ctx.report_malformed(why);
-      continue;
-    }
-    const std::uint64_t key = (std::uint64_t{r.from.ip} << 16) | r.from.port;
-    Sender* s = sender_for(key, arrival);
-    if (!s) {
-      rejected_senders_.fetch_add(1, std::memory_order_relaxed);
-      continue;
-    }
-    s->last_ns = arrival;
-    // A sender that does not bundle: a bone seen twice starts the next frame.
-    if (r.size > 0 && buf[0] == '/' && s->pending) {
-      if (const auto bone = peek_bone(buf, r.size); bone && s->state.updated.test(static_cast<std::size_t>(*bone)))
-        publish(ctx, *s);
-    }
-    const PacketSummary sum = decode_packet(buf, r.size, s->state);
-    ignored_.fetch_add(sum.ignored, std::memory_order_relaxed);
-    if (sum.error != DecodeError::None) {
-      bad_messages_.fetch_add(sum.bad_messages, std::memory_order_relaxed);
-      const auto res = fmt::format_to_n(why, sizeof(why) - 1, "{} ({} of the packet's messages), {} bytes from {}:{}",
-                                        describe(sum.error), sum.bad_messages, r.size,
-                                        r.from.format_ip(ip, sizeof(ip)), r.from.port);
-      *res.out = '\0';
-      ctx.report_malformed(why);
-    }
-    if (sum.ok) {
-      s->loaded.store(s->state.loaded, std::memory_order_relaxed);
-      s->calibration_state.store(s->state.calibration_state, std::memory_order_relaxed);
-      s->calibration_mode.store(s->state.calibration_mode, std::memory_order_relaxed);
-      s->tracking.store(s->state.tracking, std::memory_order_relaxed);
-    }
-    if (sum.bones > 0 || sum.root) {
-      if (!s->pending) s->first_ns = arrival;
-      s->pending = true;
-    }
-    if (s->pending && (sum.time || (sum.bundle && (sum.bones > 0 || sum.root)))) publish(ctx, *s);
+    void on_error() {}  // a socket error is no end of a frame
+    void on_datagram(const net::Datagram& d) { self.handle_datagram(ctx, d); }
+  } handler{*this, ctx};
+  net::receive_loop(ctx, socket_, batch_, handler);
+}
+
+void VmcTracker::handle_datagram(core::TrackerContext& ctx, const net::Datagram& d) {
+  const char* buf = d.chars();
+  const std::int64_t arrival = d.arrival_ns;
+  const std::uint64_t key = (std::uint64_t{d.from.ip} << 16) | d.from.port;
+  Sender* s = sender_for(key, arrival);
+  if (!s) {
+    rejected_senders_.fetch_add(1, std::memory_order_relaxed);
+    return;
   }
+  s->last_ns = arrival;
+  // A sender that does not bundle: a bone seen twice starts the next frame.
+  if (d.size > 0 && buf[0] == '/' && s->pending) {
+    if (const auto bone = peek_bone(buf, d.size); bone && s->state.updated.test(static_cast<std::size_t>(*bone)))
+      publish(ctx, *s);
+  }
+  const PacketSummary sum = decode_packet(buf, d.size, s->state);
+  ignored_.fetch_add(sum.ignored, std::memory_order_relaxed);
+  if (sum.error != DecodeError::None) {
+    bad_messages_.fetch_add(sum.bad_messages, std::memory_order_relaxed);
+    char why[200];
+    char ip[16];
+    const auto res = fmt::format_to_n(why, sizeof(why) - 1, "{} ({} of the packet's messages), {} bytes from {}:{}",
+                                      describe(sum.error), sum.bad_messages, d.size, d.from.format_ip(ip, sizeof(ip)),
+                                      d.from.port);
+    *res.out = '\0';
+    ctx.report_malformed(why);
+  }
+  if (sum.ok) {
+    s->loaded.store(s->state.loaded, std::memory_order_relaxed);
+    s->calibration_state.store(s->state.calibration_state, std::memory_order_relaxed);
+    s->calibration_mode.store(s->state.calibration_mode, std::memory_order_relaxed);
+    s->tracking.store(s->state.tracking, std::memory_order_relaxed);
+  }
+  if (sum.bones > 0 || sum.root) {
+    if (!s->pending) s->first_ns = arrival;
+    s->pending = true;
+  }
+  if (s->pending && (sum.time || (sum.bundle && (sum.bones > 0 || sum.root)))) publish(ctx, *s);
 }
 
 void VmcTracker::publish(core::TrackerContext& ctx, Sender& s) {
@@ -192,7 +181,7 @@ nlohmann::json VmcTracker::info() const {
   return {
       {"bound", local_.to_string()},
       {"port", local_.port},
-      {"datagrams", datagrams_.load(std::memory_order_relaxed)},
+      {"datagrams", batch_.datagrams()},
       {"ignored_messages", ignored_.load(std::memory_order_relaxed)},
       {"bad_messages", bad_messages_.load(std::memory_order_relaxed)},
       {"rejected_senders", rejected_senders_.load(std::memory_order_relaxed)},

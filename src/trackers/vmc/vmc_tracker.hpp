@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "core/tracker.hpp"
+#include "net/udp_receiver.hpp"
 #include "net/udp_socket.hpp"
 #include "trackers/vmc/vmc_protocol.hpp"
 
@@ -55,14 +56,15 @@ class VmcTracker : public core::Tracker {
   };
   Sender* sender_for(std::uint64_t key, std::int64_t now_ns);
   void publish(core::TrackerContext& ctx, Sender& s);
+  void handle_datagram(core::TrackerContext& ctx, const net::Datagram& d);
 
   Config config_;
   net::UdpSocket socket_;
   net::Endpoint local_;
   std::array<Sender, kMaxSenders> senders_;
-  std::vector<char> buffer_;  // receive buffer, allocated once (64 KiB: too big for the stack)
+  net::DatagramBatch batch_;  // receive buffers, allocated once (64 KiB each: too big for the stack)
   int runs_ = 0;
-  std::atomic<std::uint64_t> datagrams_{0}, ignored_{0}, bad_messages_{0}, rejected_senders_{0};
+  std::atomic<std::uint64_t> ignored_{0}, bad_messages_{0}, rejected_senders_{0};
 };
 
 }  // namespace mh::trackers::vmc

@@ -16,6 +16,7 @@ namespace {
 // Larger than any datagram MVN sends (it splits at the MTU), so an oversized one is seen
 // as such; also bounds what one datagram can put into the reassembler.
 constexpr std::size_t kRecvBufferSize = 16 * 1024;
+constexpr std::size_t kRecvBatch = 8;  // datagrams per recvmmsg: a few characters' samples
 // A forward jump larger than this is a restart of MVN's counter, not lost samples.
 constexpr std::uint32_t kMaxGap = 1u << 20;
 constexpr auto kPollInterval = std::chrono::milliseconds(50);  // stop latency and expiry resolution
@@ -69,7 +70,7 @@ Config parse_config(const core::Params& params) {
 }
 
 XsensTracker::XsensTracker(Config config)
-    : config_(std::move(config)), reassembler_(config_.reassembly_timeout_ns) {
+    : config_(std::move(config)), batch_(kRecvBufferSize, kRecvBatch), reassembler_(config_.reassembly_timeout_ns) {
   try {
     socket_ = net::UdpSocket::bind_receiver(config_.bind);
   } catch (const net::NetError& e) {
@@ -80,43 +81,23 @@ XsensTracker::XsensTracker(Config config)
 }
 
 void XsensTracker::run(core::TrackerContext& ctx) {
-  if (runs_++ > 0) {
-    // Datagrams queued while stopped are stale.
-    std::uint8_t drop[64];
-    for (int i = 0; i < 100000; ++i) {
-      const auto r = socket_.recv(drop, sizeof(drop), std::chrono::milliseconds(0));
-      if (r.status == net::RecvStatus::Timeout || r.status == net::RecvStatus::Error) break;
-    }
-  }
+  if (runs_++ > 0) net::discard_queued(socket_);  // datagrams queued while stopped are stale
   open_ = false;
   frame_ = nullptr;
-  alignas(8) std::uint8_t buf[kRecvBufferSize];
-  char why[160];
-  while (!ctx.stop_requested()) {
-    reassembler_.expire(core::now_ns());
-    incomplete_.store(reassembler_.incomplete(), std::memory_order_relaxed);
-    const auto r = socket_.recv(buf, sizeof(buf), open_ ? kGroupWait : kPollInterval);
-    if (r.status == net::RecvStatus::Timeout) {
-      if (open_) flush(ctx);
-      continue;
+  struct Handler {
+    XsensTracker& self;
+    core::TrackerContext& ctx;
+    std::chrono::milliseconds wait() {
+      self.reassembler_.expire(core::now_ns());
+      self.incomplete_.store(self.reassembler_.incomplete(), std::memory_order_relaxed);
+      return self.open_ ? kGroupWait : kPollInterval;
     }
-    if (r.status == net::RecvStatus::Error) {
-      if (open_) flush(ctx);
-      const auto res = fmt::format_to_n(why, sizeof(why) - 1, "receive failed: {}", std::strerror(r.error));
-      *res.out = '\0';
-      ctx.report_error(why);
-      ctx.sleep_until(core::Clock::now() + std::chrono::milliseconds(10));
-      continue;
+    void on_idle() {
+      if (self.open_) self.flush(ctx);
     }
-    datagrams_.fetch_add(1, std::memory_order_relaxed);
-    if (r.status == net::RecvStatus::Truncated) {
-      const auto res = fmt::format_to_n(why, sizeof(why) - 1, "oversized datagram ({} bytes)", r.datagram_size);
-      *res.out = '\0';
-      ctx.report_malformed(why);
-      continue;
-    }
-    handle_datagram(ctx, buf, r.size, core::now_ns());
-  }
+    void on_datagram(const net::Datagram& d) { self.handle_datagram(ctx, d.data, d.size, d.arrival_ns); }
+  } handler{*this, ctx};
+  net::receive_loop(ctx, socket_, batch_, handler);
   if (open_) flush(ctx);
 }
 
@@ -286,7 +267,7 @@ nlohmann::json XsensTracker::info() const {
       {"bound", local_.to_string()},
       {"port", local_.port},
       {"pose_type", pose},
-      {"datagrams", datagrams_.load(std::memory_order_relaxed)},
+      {"datagrams", batch_.datagrams()},
       {"ignored_datagrams", ignored_.load(std::memory_order_relaxed)},
       {"incomplete_samples", incomplete_.load(std::memory_order_relaxed)},
       {"points", points_.load(std::memory_order_relaxed)},

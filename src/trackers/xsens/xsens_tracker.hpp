@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/tracker.hpp"
+#include "net/udp_receiver.hpp"
 #include "net/udp_socket.hpp"
 #include "trackers/xsens/xsens_protocol.hpp"
 
@@ -59,6 +60,7 @@ class XsensTracker : public core::Tracker {
   Config config_;
   net::UdpSocket socket_;
   net::Endpoint local_;
+  net::DatagramBatch batch_;  // receive buffers, allocated here
   Reassembler reassembler_;
   BodyPose pose_;  // decode target, reused
   int runs_ = 0;
@@ -84,7 +86,7 @@ class XsensTracker : public core::Tracker {
   std::array<std::uint8_t, core::kMaxSkeletonsPerFrame> frame_character_{};
   std::array<bool, core::kMaxSkeletonsPerFrame> frame_quaternion_{};
 
-  std::atomic<std::uint64_t> datagrams_{0}, ignored_{0}, incomplete_{0}, points_{0};
+  std::atomic<std::uint64_t> ignored_{0}, incomplete_{0}, points_{0};
   std::atomic<std::int64_t> timecode_ms_{-1};
 };
 

@@ -10,6 +10,7 @@
 #include "net/mmh_test_util.hpp"
 #include "outputs/mmh_osc/mmh_osc_output.hpp"
 #include "support/tracker_harness.hpp"
+#include "support/udp_loopback.hpp"
 
 void mh_register_tracker_mmh_osc(mh::core::Registry& r);
 
@@ -34,29 +35,22 @@ std::unique_ptr<core::Tracker> make_tracker(nlohmann::json values) {
 std::uint16_t port_of(const core::Tracker& t) { return t.info()["port"].get<std::uint16_t>(); }
 
 // Sends MMH datagrams (and garbage) to the tracker under test.
-class Sender {
+class Sender : public testing::LoopbackSender {
  public:
   explicit Sender(std::uint16_t port, mmh::QuaternionLayout layout = mmh::QuaternionLayout::Seed)
-      : to_(net::resolve_host("127.0.0.1", port)),
-        socket_(net::UdpSocket::open_sender({}, std::span(&to_, 1))),
-        layout_(layout) {}
+      : LoopbackSender(port), layout_(layout) {}
 
   core::Skeleton send(std::int32_t wire_id, std::int32_t frame_index) {
     const core::Skeleton s = testing::random_skeleton(rng_);
     char buf[mmh::kDatagramSize];
     const auto n = mmh::encode(s, wire_id, s.posture, frame_index, layout_, buf, sizeof(buf));
-    EXPECT_EQ(socket_.send_to(buf, n, to_).status, net::SendStatus::Ok);
+    LoopbackSender::send(buf, n);
     return s;
   }
-  void send_raw(const void* data, std::size_t size) {
-    EXPECT_EQ(socket_.send_to(data, size, to_).status, net::SendStatus::Ok);
-  }
-  std::uint16_t local_port() const { return socket_.local_endpoint().port; }
+  void send_raw(const void* data, std::size_t size) { LoopbackSender::send(data, size); }
 
  private:
   std::mt19937 rng_{4242};
-  net::Endpoint to_;
-  net::UdpSocket socket_;
   mmh::QuaternionLayout layout_;
 };
 
@@ -156,7 +150,7 @@ TEST(MmhOscTracker, InfoNamesBoundAddressAndLastSender) {
   testing::TrackerHarness h(std::move(tracker));
   h.start();
   ASSERT_EQ(h.collect(1).size(), 1u);
-  EXPECT_EQ(h.tracker().info()["last_sender"], "127.0.0.1:" + std::to_string(tx.local_port()));
+  EXPECT_EQ(h.tracker().info()["last_sender"], "127.0.0.1:" + std::to_string(tx.port()));
 }
 
 TEST(MmhOscTracker, ReceiveTimeIsWhenTheDatagramArrived) {

@@ -11,6 +11,7 @@
 #include "core/body_model.hpp"
 #include "core/registry.hpp"
 #include "support/tracker_harness.hpp"
+#include "support/udp_loopback.hpp"
 #include "trackers/vmc/vmc_encoder.hpp"
 
 void mh_register_tracker_vmc(mh::core::Registry& r);
@@ -34,22 +35,16 @@ std::unique_ptr<core::Tracker> make_tracker(nlohmann::json values = nlohmann::js
 }
 std::uint16_t port_of(const core::Tracker& t) { return t.info()["port"].get<std::uint16_t>(); }
 
-class Sender {
+// The tracker's source for one loopback sender, plus sending a whole VMC bundle.
+class Sender : public testing::LoopbackSender {
  public:
-  explicit Sender(std::uint16_t port)
-      : to_(net::resolve_host("127.0.0.1", port)), socket_(net::UdpSocket::open_sender({}, std::span(&to_, 1))) {}
-  void send(const void* d, std::size_t n) { ASSERT_EQ(socket_.send_to(d, n, to_).status, net::SendStatus::Ok); }
+  using LoopbackSender::LoopbackSender;
   void bundle(const core::Skeleton& s, float t, const EncodeOptions& o = {}) {
     char buf[4096];
     const std::size_t n = encode_bundle(avatar_from_skeleton(s, o), t, o, buf, sizeof(buf));
     ASSERT_GT(n, 0u);
     send(buf, n);
   }
-  std::uint16_t port() const { return socket_.local_endpoint().port; }
-
- private:
-  net::Endpoint to_;
-  net::UdpSocket socket_;
 };
 
 core::Skeleton person(float phase, float yaw) {

@@ -10,6 +10,7 @@
 #include "core/body_model.hpp"
 #include "core/registry.hpp"
 #include "support/tracker_harness.hpp"
+#include "support/udp_loopback.hpp"
 #include "trackers/xsens/xsens_encoder.hpp"
 
 void mh_register_tracker_xsens(mh::core::Registry& r);
@@ -33,19 +34,7 @@ std::unique_ptr<core::Tracker> make_tracker(nlohmann::json values = nlohmann::js
 }
 std::uint16_t port_of(const core::Tracker& t) { return t.info()["port"].get<std::uint16_t>(); }
 
-class Sender {
- public:
-  explicit Sender(std::uint16_t port)
-      : to_(net::resolve_host("127.0.0.1", port)), socket_(net::UdpSocket::open_sender({}, std::span(&to_, 1))) {}
-  void send(const Datagram& d) { ASSERT_EQ(socket_.send_to(d.data(), d.size(), to_).status, net::SendStatus::Ok); }
-  void send(const std::vector<Datagram>& ds) {
-    for (const auto& d : ds) send(d);
-  }
-
- private:
-  net::Endpoint to_;
-  net::UdpSocket socket_;
-};
+using Sender = testing::LoopbackSender;
 
 core::Skeleton person(float phase, float yaw) {
   const auto dims = core::BodyDimensions::from_height(1.75f);
