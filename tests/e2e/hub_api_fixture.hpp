@@ -1,4 +1,4 @@
-// End-to-end tests of `motionhub run --http`: a minimal HTTP client and a fixture that
+// End-to-end tests of `motionhub run`: free loopback ports, a minimal HTTP client and a fixture that
 // starts the real executable on a config file and waits for its control API. Header-only.
 #pragma once
 
@@ -24,8 +24,9 @@ namespace mh::testing {
 using nlohmann::json;
 using namespace std::chrono_literals;
 
-inline int free_tcp_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+// A loopback port nothing is bound to right now (SOCK_STREAM: TCP, SOCK_DGRAM: UDP).
+inline int free_port(int type = SOCK_STREAM) {
+  const int fd = ::socket(AF_INET, type, 0);
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
@@ -78,7 +79,7 @@ inline std::pair<int, json> http(int port, const std::string& method, const std:
 class HubApiTest : public ::testing::Test {
  protected:
   void start(const std::string& config_text, std::vector<std::string> extra = {}) {
-    port = free_tcp_port();
+    port = free_port(SOCK_STREAM);
     const auto cfg = dir.write("hub.toml", config_text);
     std::vector<std::string> args = {"run", cfg.string(), "--quiet", "--http", "127.0.0.1:" + std::to_string(port)};
     args.insert(args.end(), extra.begin(), extra.end());

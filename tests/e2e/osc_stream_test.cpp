@@ -10,6 +10,7 @@
 #include <random>
 
 #include "core/math.hpp"
+#include "e2e/hub_api_fixture.hpp"
 #include "support/hub_process.hpp"
 #include "trackers/synthetic/synthetic_tracker.hpp"
 
@@ -65,18 +66,6 @@ class LoReceiver {
   }
   lo_server server_;
 };
-
-int free_udp_port() {
-  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
 
 std::vector<std::string> run_args(const std::filesystem::path& config, const std::filesystem::path& status) {
   return {"run", config.string(), "--quiet", "--http", "off", "--status-json", status.string()};
@@ -186,7 +175,7 @@ lo_message skeleton_message(int id, int frame) {
 TEST(EndToEnd, MalformedDatagramsToMmhOscAreCountedAndStreamingContinues) {
   LoReceiver rx;
   TempDir dir("mh_e2e");
-  const int in_port = free_udp_port();
+  const int in_port = mh::testing::free_port(SOCK_DGRAM);
   const auto config = dir.write("hub.toml", R"([[output]]
 type = "mmh-osc"
 host = "127.0.0.1"

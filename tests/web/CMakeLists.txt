@@ -8,7 +8,6 @@ if(MH_NODE AND MH_CHROMIUM)
   add_test(NAME web_console_browser
            COMMAND "${MH_NODE}" "${CMAKE_CURRENT_SOURCE_DIR}/browser_test.mjs"
                    --motionhub "$<TARGET_FILE:motionhub>"
-                   --data "${MH_DATA_DIR}"
                    --chromium "${MH_CHROMIUM}"
                    --web "${PROJECT_SOURCE_DIR}/web"
                    --out "${CMAKE_CURRENT_BINARY_DIR}/web_console_browser")

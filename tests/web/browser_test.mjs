@@ -1,13 +1,13 @@
 // Browser test of the operator console in a real headless Chromium (playwright-core),
-// against the real program: `motionhub run CONFIG --http 127.0.0.1:PORT` on a config with a
-// BVH take and synthetic people. The page loads from the hub, the skeletons move (two
+// against the real program: `motionhub run CONFIG --http 127.0.0.1:PORT` on the embedded
+// demo's BVH take and synthetic people. The page loads from the hub, the skeletons move (two
 // screenshots differ), a synthetic tracker added through the form appears, a transform
 // change moves its skeleton (pixels), the playback timeline pauses, seeks (slider) and
 // plays the BVH source (position reported by the hub, pose by pixels), the "hub
 // unreachable" banner shows when the hub stops, and the page reconnects (with the added
 // tracker restored from the config file the hub saved it to) when it comes back.
-//   node browser_test.mjs --motionhub BIN --data DATA_DIR --chromium /usr/bin/chromium --web WEB_DIR --out DIR
-import { spawn } from 'node:child_process';
+//   node browser_test.mjs --motionhub BIN --chromium /usr/bin/chromium --web WEB_DIR --out DIR
+import { execFileSync, spawn } from 'node:child_process';
 import { createRequire } from 'node:module';
 import fs from 'node:fs';
 import net from 'node:net';
@@ -16,7 +16,7 @@ import path from 'node:path';
 import zlib from 'node:zlib';
 
 const args = Object.fromEntries(process.argv.slice(2).reduce((acc, a, i, all) => (a.startsWith('--') ? [...acc, [a.slice(2), all[i + 1]]] : acc), []));
-for (const k of ['web', 'data', 'motionhub', 'out']) if (args[k]) args[k] = path.resolve(args[k]);
+for (const k of ['web', 'motionhub', 'out']) if (args[k]) args[k] = path.resolve(args[k]);
 const webDir = args.web;
 const outDir = args.out || path.join(os.tmpdir(), 'mh-browser-test');
 fs.mkdirSync(outDir, { recursive: true });
@@ -100,37 +100,15 @@ function freePort() {
   });
 }
 
-// The hub's config: the demo's sources without its OSC output. API changes are saved into
-// this file, so the restart at the end comes back with them.
+// The hub's config: the embedded demo (`motionhub run --print-config`: a BVH take, found in
+// the shipped data, and synthetic people) without its OSC output. API changes are saved
+// into this file, so the restart at the end comes back with them.
 const configFile = path.join(outDir, 'hub.toml');
 fs.rmSync(`${configFile}.bak`, { force: true });
-fs.writeFileSync(configFile, `# written by tests/web/browser_test.mjs
-[hub]
-skeleton_timeout = 0.5
-
-[[tracker]]
-id = 1
-type = "bvh"
-name = "CMU 01_01 (recorded)"
-file = ${JSON.stringify(path.join(args.data, 'cmu_01_01.bvh'))}
-scale = 0.056444
-loop = true
-[tracker.transform]
-position = [0.0, 0.0, -1.0]
-
-[[tracker]]
-id = 2
-type = "synthetic"
-name = "Synthetic people"
-people = 2
-rate = 60.0
-seed = 7
-frame_position = [2.0, 0.0, 0.0]
-frame_rotation = [0.0, 30.0, 0.0]
-[tracker.transform]
-position = [2.0, 0.0, 0.0]
-rotation = [0.0, 30.0, 0.0]
-`);
+const demo = execFileSync(args.motionhub, ['run', '--print-config'], { encoding: 'utf8' });
+const config = demo.replace(/^\[\[output\]\][^[]*/m, '');
+if (config === demo || !config.includes('type = "bvh"')) throw new Error(`unexpected demo config:\n${demo}`);
+fs.writeFileSync(configFile, `# written by tests/web/browser_test.mjs from the embedded demo\n${config}`);
 
 function startHub(port) {
   const proc = spawn(args.motionhub, ['run', configFile, '--quiet', '--http', `127.0.0.1:${port}`, '--web-root', path.join(webDir, 'dist')], {
