@@ -62,13 +62,13 @@ struct TakeReport {
   MotionSummary motion;
   std::vector<CalibrationRow> calib;  // no bias then bias, per window
   double solve_ms_median = 0;
-  FusionRun equal, mixed;
+  FusionRun equal, mixed, mixed_no_transfer;
   FilterRun filter;
   std::vector<std::pair<nlohmann::json, FilterRun>> sweep;  // other filter settings (information)
 };
 
 TakeReport run_take(const std::string& path, const TakeSpec& spec) {
-  TakeReport r{load_take(path, spec.name), {}, {}, 0, {}, {}, {}};
+  TakeReport r{load_take(path, spec.name), {}, {}, 0, {}, {}, {}, {}, {}};
   const Take& take = r.take;
   r.motion = summarise(take);
   const Member ref = marker_like(1, 11);
@@ -99,6 +99,7 @@ TakeReport run_take(const std::string& path, const TakeSpec& spec) {
   Member m = marker_like(1, 31);
   m.sim.joints = head_and_hands();
   r.mixed = fuse(take, m, kinect_like(2, 32), kFuseCalibSeconds);
+  r.mixed_no_transfer = fuse(take, m, kinect_like(2, 32), kFuseCalibSeconds, {{"transfer_motion", false}});
   // Filter on a Kinect-like member (in world space: its frame is irrelevant to jitter/lag).
   Member k = kinect_like(1, 41);
   k.sim.frame = {};
@@ -258,6 +259,10 @@ std::string report(const std::vector<TakeReport>& takes, const std::string& data
   for (const auto& t : takes) {
     o << "### " << t.take.name << "\n\n";
     fusion_table(o, t.mixed, "marker-like (head, hands)", "Kinect-like (full body, calibrated)");
+    o << "The same with `transfer_motion = false` (the Kinect-like member extrapolated on its own):\n\n"
+         "| skeleton | MPJPE mm | torso | head | hands | feet | joint samples |\n|---|---|---|---|---|---|---|\n";
+    error_row(o, "fused, `transfer_motion = false`", t.mixed_no_transfer.fused);
+    o << "\n";
     const double k = t.mixed.member_now[1].mpjpe(), k0 = t.mixed.member[1].mpjpe(), f = t.mixed.fused.mpjpe();
     aims.push_back({"Kinect + marker head/hands: fused full body better than the Kinect-like alone (both at the fused "
                     "output time)",
@@ -266,7 +271,7 @@ std::string report(const std::vector<TakeReport>& takes, const std::string& data
                     t.take.name, mm(f) + " mm vs " + mm(k0) + " mm", f < k0});
     const double mh = t.mixed.member[0].mean(head_and_hands()), fh = t.mixed.fused.mean(head_and_hands());
     aims.push_back({"Kinect + marker head/hands: fused head and hands within 1.2 x the marker error", t.take.name,
-                    mm(fh) + " mm vs " + mm(mh) + " mm = " + fmt("%.2f x", fh / mh), fh <= 1.2 * mh});
+                    mm(fh) + " mm vs " + mm(mh) + " mm = " + fmt("%.3f x", fh / mh), fh <= 1.2 * mh});
   }
 
   o << "## Jitter and lag with and without the One Euro filter\n\n"
@@ -313,26 +318,24 @@ std::string report(const std::vector<TakeReport>& takes, const std::string& data
        "  average out because the body never turns, so bias and transform are confounded. The aims\n"
        "  assume a walking, turning person; on the two takes where the person moves and turns they are met. Nothing in\n"
        "  the solver can recover information the motion does not contain; the verdict is the fix.\n"
-       "* **Kinect-like + marker head/hands against the Kinect-like's own sample times.** With\n"
-       "  `rate` 0 the group fuses at the newest member time, i.e. the markers' (5 ms latency). The\n"
-       "  Kinect-like member's newest frame is then 55-88 ms old (60 ms latency minus 5, plus up to\n"
-       "  one 33 ms frame), so the fusion engine predicts it forward by a least-squares line through\n"
-       "  its last 0.2 s (`FusionEngine::sample`). The markers only correct head and hands, so the\n"
-       "  torso and legs are that prediction: better than holding the Kinect's newest frame on\n"
-       "  `cmu_01_01` and `calibration1`, worse on `louise` (fast foot motion while the hips stand,\n"
-       "  see its feet column), and always worse than the Kinect-like skeleton scored at its own,\n"
-       "  60 ms old, sample times. A shorter fit window was tried (0.1 s): it trades torso noise for\n"
-       "  feet bias and is not better on all takes, so it was not adopted. What would fix it is\n"
-       "  carrying the precise member's motion (head and hands from t_kinect to t) over to the\n"
-       "  predicted body, or a fixed `rate` with `delay` = the latency difference (interpolation\n"
-       "  instead of prediction, at the price of 55 ms more output latency).\n"
-       "* **Head and hands within 1.2 x the markers on `cmu_01_01`.** The predicted Kinect-like head\n"
-       "  and the bone-length projection pull the marker head towards the Kinect-like neck: the head\n"
-       "  column shows it (hands stay within the bound: their marker weight is 20 against the depth\n"
-       "  camera's 0.25). The default accuracies (`natnet` 10 against `azure-kinect` 1) describe real\n"
-       "  systems, whose marker joint centres are worse than this benchmark's 3 mm; raising them to\n"
-       "  pass here would be tuning to the benchmark, so they were left alone. A user who knows\n"
-       "  their marker system is this precise sets `accuracy` for it.\n"
+       "* **Kinect-like + marker head/hands.** With `rate` 0 the group fuses at the newest member\n"
+       "  time, i.e. the markers' (5 ms latency). The Kinect-like member's newest frame is then\n"
+       "  55-88 ms old (60 ms latency minus 5, plus up to one 33 ms frame), so it is predicted. The\n"
+       "  first run of this benchmark extrapolated it alone (a least-squares line through its last\n"
+       "  0.2 s): the rows with `transfer_motion = false` show that; the full body was worse than\n"
+       "  the Kinect-like's own newest frame on `louise` (fast feet) and the head was pulled off the\n"
+       "  markers on `cmu_01_01`. The fix (`FusionEngine::transfer_motion`, docs/FUSION.md): a\n"
+       "  predicted joint follows the displacement the markers saw over the same interval at the\n"
+       "  nearest joint they report much more accurately. Torso, arms and head now follow the\n"
+       "  markers; the legs and feet have no marker near them and are still extrapolated, which is\n"
+       "  why the stricter comparison (the Kinect-like scored at its own, 60 ms old, sample times)\n"
+       "  is still not met on the takes that move: the feet column carries the difference. Closing\n"
+       "  it needs markers on the feet, or a fixed `rate` with `delay` = the latency difference\n"
+       "  (interpolation instead of prediction, at the price of 55 ms more output latency).\n"
+       "  A shorter extrapolation window (0.1 s) was tried and rejected: it trades torso noise for\n"
+       "  feet bias and was not better on all takes. The marker defaults (`natnet` 10, hands 20,\n"
+       "  against `azure-kinect` 1, hands 0.25) were left alone: they describe real systems, whose\n"
+       "  marker joint centres are worse than this benchmark's 3 mm.\n"
        "* **Filter lag.** The One Euro filter is a first-order low-pass whose cutoff opens with speed.\n"
        "  On a 30 Hz member with 2 cm noise the settings table above is the whole trade-off: every\n"
        "  setting that cuts jitter 3x lags more than one frame (33 ms), and every setting within one\n"

@@ -21,6 +21,9 @@ constexpr std::uint32_t kBoneWarmup = 30;    // samples before bone lengths are 
 constexpr std::uint32_t kBoneMeanSamples = 200;
 constexpr int kBonePasses = 4;               // projection sweeps (a joint is child of one bone, parent of others)
 constexpr float kIdJump = 0.3f;              // m of hips motion between two frames of one body id
+// A predicted member follows another member's motion only where that member's accuracy
+// (inverse variance) is at least this many times its own (see transfer_motion).
+constexpr float kTransferAccuracyRatio = 4.0f;
 
 JointWeights fill(float v) {
   JointWeights w;
@@ -117,6 +120,10 @@ std::vector<ParamSpec> fusion_param_specs() {
        .max = 60.0},
       {.key = "bone_lengths", .type = ParamType::Bool, .default_value = true,
        .description = "Keep bone lengths at each person's running estimate"},
+      {.key = "transfer_motion", .type = ParamType::Bool, .default_value = true,
+       .description = "Move a member predicted past its newest frame with the motion a member that has data at the "
+                      "output time saw over that interval (a late depth camera follows the markers), instead of "
+                      "extrapolating it alone"},
       {.key = "filter", .type = ParamType::Table,
        .description = "One Euro filter on the fused output (min_cutoff, beta, d_cutoff, rotation_min_cutoff, "
                       "rotation_beta); absent = off"},
@@ -199,6 +206,7 @@ FusionConfig parse_fusion_config(const nlohmann::json& p) {
   c.max_prediction = p.value("max_prediction", 0.1);
   c.person_timeout = p.value("person_timeout", 0.5);
   c.bone_lengths = p.value("bone_lengths", true);
+  c.transfer_motion = p.value("transfer_motion", true);
   if (p.contains("filter") && !p.at("filter").is_null()) c.filter = parse_filter(p.at("filter"), "filter");
   if (p.contains("simulate") && !p.at("simulate").is_null()) c.simulate = parse_simulate(p.at("simulate"), "simulate");
   return c;
@@ -211,6 +219,23 @@ FusionEngine::FusionEngine(FusionConfig config) : config_(std::move(config)) {
   if (config_.simulate) degrader_.emplace(*config_.simulate);
   if (config_.filter) filter_.emplace(*config_.filter);
   default_dims_ = core::BodyDimensions::from_height(1.75f);
+  // Hops between joints in the joint tree (through their lowest common ancestor).
+  std::array<std::array<std::uint8_t, core::kJointCount>, core::kJointCount> up{};  // up[j][a]: hops j -> ancestor a
+  for (auto& r : up) r.fill(0xFF);
+  for (std::size_t j = 0; j < core::kJointCount; ++j) {
+    std::uint8_t h = 0;
+    for (std::size_t a = j;; a = core::kJoints[a].parent, ++h) {
+      up[j][a] = h;
+      if (core::kJoints[a].parent == core::kNoParent) break;
+    }
+  }
+  for (std::size_t i = 0; i < core::kJointCount; ++i)
+    for (std::size_t j = 0; j < core::kJointCount; ++j) {
+      int best = 0xFF;
+      for (std::size_t a = 0; a < core::kJointCount; ++a)
+        if (up[i][a] != 0xFF && up[j][a] != 0xFF) best = std::min(best, up[i][a] + up[j][a]);
+      hops_[i][j] = static_cast<std::uint8_t>(best);
+    }
 }
 
 void FusionEngine::add_frame(const core::Frame& f) {
@@ -255,10 +280,14 @@ bool FusionEngine::sample(const Member& m, std::uint16_t id, std::int64_t t, Sam
   out.lead_weight = 1.0f;
   const std::int64_t t_new = m.time[idx[0]];
   out.receive_ns = m.history[idx[0]].receive_time_ns;
+  out.newest_ns = t_new;
+  out.lead_ns = 0;
+  for (std::size_t j = 0; j < core::kJointCount; ++j) out.held[j] = sk[0]->joints[j].position;
   if (t >= t_new) {
     const double lead = (t - t_new) * 1e-9;
     if (lead > config_.max_prediction + config_.person_timeout) return false;  // stale
     const double lc = std::min(lead, config_.max_prediction);
+    out.lead_ns = core::seconds_to_ns(lc);
     out.lead_weight = static_cast<float>(1.0 / (1.0 + (lc / kLeadScale) * (lc / kLeadScale)));
     // Least-squares line through the recent frames, evaluated at the (limited) lead: a
     // prediction that does not amplify the newest frame's noise.
@@ -285,6 +314,7 @@ bool FusionEngine::sample(const Member& m, std::uint16_t id, std::int64_t t, Sam
       const Eigen::Vector3d b = (sw * stp - st * sp) / den;
       const Eigen::Vector3d a = (sp - b * st) / sw;
       out.joints[j].position = (a + b * lc).cast<float>();
+      out.held[j] = a.cast<float>();  // the line at the newest frame: its noise averaged down
     }
     return true;
   }
@@ -312,6 +342,93 @@ bool FusionEngine::sample(const Member& m, std::uint16_t id, std::int64_t t, Sam
     }
   }
   return true;
+}
+
+bool FusionEngine::positions_at(const Member& m, std::uint16_t id, std::int64_t t,
+                                std::array<Eigen::Vector3f, core::kJointCount>& pos,
+                                std::array<bool, core::kJointCount>& has) const {
+  // Newest frame at or before t (b0) and the oldest one after it (b1).
+  const core::Skeleton *b0 = nullptr, *b1 = nullptr;
+  std::int64_t t0 = 0, t1 = 0;
+  for (std::size_t k = m.count; k-- > 0;) {
+    const std::size_t s = (m.head + k) % kHistory;
+    const core::Skeleton* b = find_body(m.history[s], id);
+    if (!b) continue;
+    if (m.time[s] > t) {
+      b1 = b;
+      t1 = m.time[s];
+      continue;
+    }
+    b0 = b;
+    t0 = m.time[s];
+    break;
+  }
+  if (!b0 || !b1) {
+    if (b0 && t0 == t) b1 = b0, t1 = t0;  // exactly on the newest frame
+    else return false;
+  }
+  const float a = t1 > t0 ? static_cast<float>(static_cast<double>(t - t0) / static_cast<double>(t1 - t0)) : 0.0f;
+  for (std::size_t j = 0; j < core::kJointCount; ++j) {
+    has[j] = b0->joints[j].confidence != core::Confidence::None && b1->joints[j].confidence != core::Confidence::None;
+    pos[j] = (1.0f - a) * b0->joints[j].position + a * b1->joints[j].position;
+  }
+  return true;
+}
+
+void FusionEngine::transfer_motion(Person& p) {
+  // A member with data at the output time (interpolated, not predicted): the most accurate one.
+  std::size_t fresh = kMaxMembers;
+  float best = 0;
+  for (std::size_t mi = 0; mi < members_.size(); ++mi) {
+    const Sampled* s = p.contrib[mi];
+    if (!s || s->lead_ns > 0) continue;
+    float acc = 0;
+    for (std::size_t j = 0; j < core::kJointCount; ++j)
+      if (s->joints[j].confidence != core::Confidence::None) acc += members_[mi].cfg.accuracy.position[j];
+    if (acc > best) best = acc, fresh = mi;
+  }
+  if (fresh == kMaxMembers) return;
+  const Member& f = members_[fresh];
+  const std::uint16_t fid = p.contrib[fresh]->hub_id;
+  std::array<Eigen::Vector3f, core::kJointCount> from, to;
+  std::array<bool, core::kJointCount> has_from, has_to;
+  for (std::size_t mi = 0; mi < members_.size(); ++mi) {
+    Sampled* s = p.contrib[mi];
+    if (!s || mi == fresh || s->lead_ns <= 0) continue;
+    // What the fresh member saw happen between this member's newest frame and the time it
+    // is predicted to. Outside the fresh member's history: keep the extrapolation.
+    if (!positions_at(f, fid, s->newest_ns, from, has_from) ||
+        !positions_at(f, fid, s->newest_ns + s->lead_ns, to, has_to))
+      continue;
+    std::array<Eigen::Vector3f, core::kJointCount> delta;
+    std::array<bool, core::kJointCount> has_delta{};
+    bool any = false;
+    for (std::size_t j = 0; j < core::kJointCount; ++j) {
+      has_delta[j] = has_from[j] && has_to[j];
+      if (has_delta[j]) delta[j] = to[j] - from[j], any = true;
+    }
+    if (!any) continue;
+    // Each joint follows the nearest joint (in the joint tree) the fresh member sees: the
+    // torso follows the head, a forearm its hand; ties average. Only a clearly more accurate
+    // joint is followed: a difference of two samples has twice their variance, and the
+    // extrapolation averages the predicted member's own noise down.
+    const auto& acc_f = f.cfg.accuracy.position;
+    const auto& acc_m = members_[mi].cfg.accuracy.position;
+    for (std::size_t k = 0; k < core::kJointCount; ++k) {
+      auto& jp = s->joints[k];
+      if (jp.confidence == core::Confidence::None) continue;
+      auto usable = [&](std::size_t j) { return has_delta[j] && acc_f[j] >= kTransferAccuracyRatio * acc_m[j]; };
+      int near = 0xFF;
+      for (std::size_t j = 0; j < core::kJointCount; ++j)
+        if (usable(j)) near = std::min<int>(near, hops_[k][j]);
+      if (near == 0xFF) continue;
+      Eigen::Vector3f d = Eigen::Vector3f::Zero();
+      int n = 0;
+      for (std::size_t j = 0; j < core::kJointCount; ++j)
+        if (usable(j) && hops_[k][j] == near) d += delta[j], ++n;
+      jp.position = s->held[k] + d / static_cast<float>(n);
+    }
+  }
 }
 
 FusionEngine::Person* FusionEngine::new_person(const Sampled& s, std::int64_t t) {
@@ -365,7 +482,7 @@ void FusionEngine::associate(std::size_t mi, std::int64_t t) {
   solve_assignment(cost.data(), rows, ncols, kMaxAssign, match.data());
   for (std::size_t c = 0; c < ncols; ++c) cols[c]->bound[mi] = -1;
   for (std::size_t r = 0; r < rows; ++r) {
-    const Sampled& s = sampled_[mi][r];
+    Sampled& s = sampled_[mi][r];
     Person* p = match[r] >= 0 ? cols[static_cast<std::size_t>(match[r])] : new_person(s, t);
     if (!p) continue;  // more people than slots
     p->bound[mi] = s.hub_id;
@@ -512,6 +629,7 @@ bool FusionEngine::fuse(std::int64_t t, core::Frame& out) {
     }
     core::Skeleton* s = out.add_skeleton();
     if (!s) break;
+    if (config_.transfer_motion) transfer_motion(p);
     fuse_person(p, t, *s);
     for (const Sampled* c : p.contrib)
       if (c) out.receive_time_ns = std::max(out.receive_time_ns, c->receive_ns);

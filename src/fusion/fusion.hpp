@@ -2,7 +2,9 @@
 // into one skeleton per person, sampled at a common output time.
 //
 // Per output: every member's bodies are sampled at time t (interpolated between its
-// frames, or predicted from its recent frames up to max_prediction), associated with the
+// frames, or predicted from its recent frames up to max_prediction - where another member
+// has data at t and is much more accurate, by following that member's motion over the
+// prediction interval: transfer_motion), associated with the
 // fused people (Hungarian assignment on mean joint distance, gated, with a bonus for the
 // previous binding so identities do not swap), then fused per joint with weights
 // confidence x accuracy(member, joint): positions by weighted mean, rotations by Markley's
@@ -64,6 +66,10 @@ struct FusionConfig {
   double max_prediction = 0.1;  // s, furthest a member is predicted past its latest frame
   double person_timeout = 0.5;  // s without any member body before a fused person is dropped
   bool bone_lengths = true;
+  // A member predicted past its newest frame moves with the motion a member that has data
+  // at the output time saw over the same interval (see docs/FUSION.md), instead of being
+  // extrapolated on its own.
+  bool transfer_motion = true;
   std::optional<OneEuroParams> filter;
   std::optional<SimulateConfig> simulate;
 };
@@ -106,6 +112,9 @@ class FusionEngine {
     std::array<core::JointPose, core::kJointCount> joints{};
     float lead_weight = 1.0f;  // < 1 when predicted
     std::int64_t receive_ns = 0;
+    std::int64_t newest_ns = 0;  // corrected time of the member's newest frame of this body
+    std::int64_t lead_ns = 0;    // how far past it `joints` were predicted (0: interpolated)
+    std::array<Eigen::Vector3f, core::kJointCount> held{};  // positions of that newest frame
   };
   struct Person {
     bool alive = false;
@@ -121,10 +130,15 @@ class FusionEngine {
     // Per member: the hub skeleton id bound to this person (-1 = none).
     std::array<int, kMaxMembers> bound{};
     // Contributions this cycle.
-    std::array<const Sampled*, kMaxMembers> contrib{};
+    std::array<Sampled*, kMaxMembers> contrib{};
   };
 
   bool sample(const Member& m, std::uint16_t hub_id, std::int64_t t, Sampled& out) const;
+  // Positions of body `hub_id` of `m` at corrected time t by interpolation between the
+  // frames around it; false if t is outside the member's history.
+  bool positions_at(const Member& m, std::uint16_t hub_id, std::int64_t t,
+                    std::array<Eigen::Vector3f, core::kJointCount>& pos, std::array<bool, core::kJointCount>& has) const;
+  void transfer_motion(Person& p);
   void associate(std::size_t mi, std::int64_t t);
   void fuse_person(Person& p, std::int64_t t, core::Skeleton& out);
   Person* new_person(const Sampled& s, std::int64_t t);
@@ -143,6 +157,7 @@ class FusionEngine {
   std::int64_t first_out_ns_ = core::kNoTime;
   bool new_data_ = false;
   core::BodyDimensions default_dims_;
+  std::array<std::array<std::uint8_t, core::kJointCount>, core::kJointCount> hops_{};  // joint tree distances
 };
 
 }  // namespace mh::fusion

@@ -70,10 +70,12 @@ TEST(AccuracyOnRealTake, KinectBodyPlusMarkerHeadAndHandsBeatsTheKinectAtTheOutp
               r.member[1].mpjpe() * 1e3, r.member_now[1].mpjpe() * 1e3, r.fused.mpjpe() * 1e3, hh_marker * 1e3,
               hh_fused * 1e3, hh_fused / hh_marker);
   EXPECT_LT(r.fused.mpjpe(), r.member_now[1].mpjpe());  // the aim, both at the fused output time
-  // Regression guards, not the aims (not met, docs/ACCURACY.md): the Kinect-like member is
-  // predicted 55-88 ms ahead to the marker's time, which costs more than the markers give.
-  EXPECT_LE(r.fused.mpjpe(), 1.8 * r.member[1].mpjpe());  // today 1.62 x
-  EXPECT_LE(hh_fused, 1.5 * hh_marker);                     // today 1.34 x
+  // Regression guards, not the aims (docs/ACCURACY.md): the Kinect-like member is predicted
+  // 55-88 ms ahead to the markers' time; its legs, far from any marker, are extrapolated, so
+  // the stricter comparison with its own sample times is not met; head and hands meet the
+  // 1.2 x aim on the whole take (1.19 x) but not quite on this slice.
+  EXPECT_LE(r.fused.mpjpe(), 1.4 * r.member[1].mpjpe());  // today 1.24 x
+  EXPECT_LE(hh_fused, 1.3 * hh_marker);                     // today 1.22 x
 }
 
 TEST(AccuracyOnRealTake, OneEuroDefaultsCutWalkingJitterThreefold) {

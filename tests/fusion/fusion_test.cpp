@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "fusion/fusion.hpp"
 #include "fusion/fusion_processor.hpp"
@@ -246,6 +247,86 @@ TEST(Fusion, TimeOffsetOfALateMemberIsCompensated) {
   };
   EXPECT_LT(run(0.1), 0.005);
   EXPECT_GT(run(0.0), 0.05);  // 100 ms of walking
+}
+
+// A depth camera 55 ms later than a marker head-and-hands set: at the markers' time the
+// camera is predicted, and following the markers' motion over that interval beats
+// extrapolating the camera's own noisy track (the scene walks, turns, waves and sits).
+struct LateMemberRun {
+  double torso = 0, all = 0;
+  std::vector<core::Frame> outputs;
+};
+LateMemberRun late_member_run(bool transfer, bool equal_members) {
+  Scene scene(SceneConfig{.people = 1, .seed = 17, .motion = Motion::Mixed});
+  StreamSpec m;
+  m.tracker = 1;
+  m.rate = 120;
+  m.latency = 0.005;
+  m.sim.noise_position = 0.003;
+  m.sim.seed = 1;
+  m.sim.joints.reset();
+  for (Joint j : {Joint::Head, Joint::HandL, Joint::HandR}) m.sim.joints.set(core::index(j));
+  StreamSpec k;
+  k.tracker = 2;
+  k.rate = 30;
+  k.latency = 0.06;
+  k.start = 0.011;
+  k.sim.noise_position = 0.02;
+  k.sim.seed = 2;
+  if (equal_members) m = k, m.tracker = 1, m.sim.seed = 3, m.start = 0.027;
+  const auto frames = merge({make_stream(scene_truth(scene), 1, 12.0, m), make_stream(scene_truth(scene), 1, 12.0, k)});
+  FusionConfig c;
+  c.members = {MemberConfig{.id = 1, .type = equal_members ? "azure-kinect" : "natnet"},
+               MemberConfig{.id = 2, .type = "azure-kinect", .time_offset = k.latency - m.latency}};
+  for (auto& mc : c.members) mc.accuracy = default_accuracy(mc.type);
+  c.transfer_motion = transfer;
+  FusionEngine e(c);
+  std::bitset<core::kJointCount> torso;
+  for (Joint j : {Joint::Hips, Joint::Spine, Joint::Chest, Joint::Neck}) torso.set(core::index(j));
+  LateMemberRun r;
+  core::Frame out;
+  int n = 0;
+  for (const auto& f : frames) {
+    e.add_frame(f);
+    if (!e.fuse(e.latest_time_ns(), out)) continue;
+    r.outputs.push_back(out);
+    const double t = (out.source_time_ns - kT0) * 1e-9 - m.latency;
+    if (t < 1.0) continue;
+    core::Skeleton gt;
+    scene.sample(t, 0, gt);
+    r.torso += mpjpe(out.skeletons[0], gt, &torso);
+    r.all += mpjpe(out.skeletons[0], gt);
+    ++n;
+  }
+  r.torso /= n;
+  r.all /= n;
+  return r;
+}
+
+TEST(Fusion, ALateMemberFollowsAMorePreciseMembersMotionInsteadOfExtrapolatingAlone) {
+  const auto on = late_member_run(true, false), off = late_member_run(false, false);
+  std::printf("[ figures  ] late depth camera + marker head/hands: torso %.1f mm extrapolated, %.1f mm following the "
+              "markers; all joints %.1f / %.1f mm\n",
+              off.torso * 1e3, on.torso * 1e3, off.all * 1e3, on.all * 1e3);
+  EXPECT_LT(on.torso, 0.85 * off.torso);
+  EXPECT_LT(on.all, off.all);
+}
+
+TEST(Fusion, AMemberNoMoreAccurateThanTheLateOneIsNotFollowed) {
+  const auto on = late_member_run(true, true), off = late_member_run(false, true);
+  ASSERT_EQ(on.outputs.size(), off.outputs.size());
+  for (std::size_t i = 0; i < on.outputs.size(); ++i)
+    for (std::size_t j = 0; j < core::kJointCount; ++j)
+      ASSERT_EQ(on.outputs[i].skeletons[0].joints[j].position, off.outputs[i].skeletons[0].joints[j].position)
+          << "output " << i << " joint " << j;
+}
+
+TEST(FusionConfig, TransferMotionIsOnByDefaultAndCanBeSwitchedOff) {
+  nlohmann::json p = {{"members", {1, 2}}};
+  ASSERT_FALSE(core::validate_params(fusion_param_specs(), p));
+  EXPECT_TRUE(parse_fusion_config(p).transfer_motion);
+  p["transfer_motion"] = false;
+  EXPECT_FALSE(parse_fusion_config(p).transfer_motion);
 }
 
 TEST(FusionProcessor, FixedRateEmitsOnTheTickAndAsksToBeCalledAgain) {
