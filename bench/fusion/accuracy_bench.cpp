@@ -280,16 +280,17 @@ std::string report(const std::vector<TakeReport>& takes, const std::string& data
   for (const auto& t : takes) {
     const auto& f = t.filter;
     const double cut = f.jitter_raw / f.jitter_filtered, lag = f.lag_filtered_ms - f.lag_raw_ms;
+    if (f.frames == 0) {
+      o << "| " << t.take.name << " | 0 (no walking) | - | - | - | - | - | - | - | - | - |\n";
+      aims.push_back({"filter: jitter cut >= 3x with <= 1 frame of lag at walking speed", t.take.name,
+                      "not measurable: no walking in this take", false});
+      continue;
+    }
     o << "| " << t.take.name << " | " << f.frames << " | " << fmt("%.1f", f.jitter_truth) << " m/s^2 | "
       << fmt("%.1f", f.jitter_raw) << " m/s^2 | " << fmt("%.1f", f.jitter_filtered) << " m/s^2 | " << fmt("%.2f x", cut)
       << " | " << fmt("%.0f ms", f.lag_raw_ms) << " | " << fmt("%.0f ms", f.lag_filtered_ms) << " | "
       << fmt("%.0f ms", lag) << " (" << fmt("%.1f", lag / f.frame_ms) << " frames) | " << mm(f.mpjpe_raw) << " mm | "
       << mm(f.mpjpe_filtered) << " mm |\n";
-    if (f.frames == 0) {
-      aims.push_back({"filter: jitter cut >= 3x with <= 1 frame of lag at walking speed", t.take.name,
-                      "not measurable: no walking in this take", false});
-      continue;
-    }
     aims.push_back({"filter: jitter cut >= 3x with <= 1 frame of lag at walking speed", t.take.name,
                     fmt("%.2f x, ", cut) + fmt("%.0f ms", lag) + " = " + fmt("%.1f frames", lag / f.frame_ms),
                     cut >= 3.0 && lag <= f.frame_ms});
@@ -329,7 +330,7 @@ std::string report(const std::vector<TakeReport>& takes, const std::string& data
        "  nearest joint they report much more accurately. Torso, arms and head now follow the\n"
        "  markers; the legs and feet have no marker near them and are still extrapolated, which is\n"
        "  why the stricter comparison (the Kinect-like scored at its own, 60 ms old, sample times)\n"
-       "  is still not met on the takes that move: the feet column carries the difference. Closing\n"
+       "  is still not met on the takes that move: the feet column carries most of the difference. Closing\n"
        "  it needs markers on the feet, or a fixed `rate` with `delay` = the latency difference\n"
        "  (interpolation instead of prediction, at the price of 55 ms more output latency).\n"
        "  A shorter extrapolation window (0.1 s) was tried and rejected: it trades torso noise for\n"
@@ -339,7 +340,7 @@ std::string report(const std::vector<TakeReport>& takes, const std::string& data
        "* **Filter lag.** The One Euro filter is a first-order low-pass whose cutoff opens with speed.\n"
        "  On a 30 Hz member with 2 cm noise the settings table above is the whole trade-off: every\n"
        "  setting that cuts jitter 3x lags more than one frame (33 ms), and every setting within one\n"
-       "  frame cuts it less than 2.6x. The acceleration of the motion itself (jitter truth) is a\n"
+       "  frame cuts it at most about 2.6x. The acceleration of the motion itself (jitter truth) is a\n"
        "  floor no filter may go below. The aim needs a predictive filter (e.g. a constant-velocity\n"
        "  Kalman filter), not other One Euro parameters. `louise` and `calibration1` contain no\n"
        "  walking, so the aim is not measurable on them.\n\n";
