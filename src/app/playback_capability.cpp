@@ -159,7 +159,10 @@ server::CapabilityHandler playback_capability(hub::Hub& hub) {
     auto after = playback_sources(hub.status());
     if (body.contains("tracker"))
       std::erase_if(after, [&](const Source& s) { return s.id != body["tracker"].get<core::TrackerId>(); });
-    return {200, {{"ok", true}, {"trackers", entries(after)}}};
+    // The transport is run-time state: the config keeps each source's configured start.
+    server::ApiResponse resp{200, {{"ok", true}, {"trackers", entries(after)}}};
+    resp.persist = false;
+    return resp;
   };
 }
 

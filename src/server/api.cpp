@@ -546,7 +546,7 @@ ApiResponse Api::capability(const ApiRequest& req, const std::vector<std::string
   auto resp = it->second(req, sub, body);
   // A capability that changed something (calibration applied a transform) is persisted too:
   // at once when it asks for it, else with the debounced write.
-  if (req.method == "GET" || resp.status >= 300) return resp;
+  if (req.method == "GET" || resp.status >= 300 || !resp.persist) return resp;
   if (resp.persist_now && persist_now_) {
     if (resp.body.is_object()) resp.body.update(persist_now_());
     else persist_now_();

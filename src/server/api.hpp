@@ -31,6 +31,9 @@ struct ApiResponse {
   // applied calibration), instead of with the debounced write. The answer then carries
   // "persisted" (and "persist_error" on failure).
   bool persist_now = false;
+  // Cleared by a capability whose requests change nothing the config holds (the playback
+  // transport), so they do not rewrite the file.
+  bool persist = true;
 };
 
 // What the API persists after a change: the hub's configuration as it now stands

@@ -89,6 +89,9 @@ TEST_F(PlaybackApi, BvhSourcePausesSeeksPlaysLoopsAndChangesSpeed) {
   EXPECT_EQ(post("loop", R"({"loop": true, "tracker": 1})").first, 200);
   EXPECT_TRUE(playback(1)["loop"].get<bool>());
   EXPECT_EQ(hub->stop(SIGTERM), 0) << hub->log();
+  // The transport is run-time state: the hub (which writes a pending change when it stops)
+  // never replaced its config file.
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "hub.toml.bak"));
 }
 
 TEST_F(PlaybackApi, BadInputAndUnknownTrackersAreRefusedWithTheKey) {
