@@ -14,6 +14,10 @@ namespace {
 
 constexpr double kMinRangeS = 1e-3;  // a range is never empty (the loop's lap length)
 
+// Readers never lock: the atomics the sequence lock is made of must not hide a lock either.
+static_assert(std::atomic<double>::is_always_lock_free && std::atomic<std::int64_t>::is_always_lock_free &&
+              std::atomic<std::uint64_t>::is_always_lock_free && std::atomic<bool>::is_always_lock_free);
+
 double clamp_speed(double v) { return v > 0 ? std::clamp(v, kMinPlaybackSpeed, kMaxPlaybackSpeed) : 1.0; }
 
 }  // namespace
