@@ -138,7 +138,8 @@ server::CapabilityHandler calibration_capability(hub::Hub& hub) {
       nlohmann::json j = {{"reference", session.options().reference},
                           {"target", session.options().target},
                           {"collecting", p.collecting},
-                          {"seconds", p.seconds},
+                          {"seconds", p.seconds},  // collecting for so long
+                          {"duration_s", session.options().seconds},  // of this long
                           {"fraction", p.fraction},
                           {"reference_samples", p.reference_samples},
                           {"target_samples", p.target_samples}};

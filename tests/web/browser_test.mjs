@@ -257,7 +257,25 @@ try {
   check(shown > want + 0.2, `playing again: the timeline advances (${want.toFixed(2)} -> ${shown.toFixed(2)} s)`);
   await page.screenshot({ path: path.join(outDir, '11-timeline-page.png') });
 
-  // 5. Hub stops: the banner shows; hub returns: the page reconnects with tracker 7 restored.
+  // 5. Calibration panel against the hub's calibration: pick reference and target, start,
+  //    live progress, then the result's quality (these two trackers see different people,
+  //    so "solved" is not expected; the panel must show whichever verdict the hub gives).
+  await page.selectOption('[data-testid="calib-reference"]', '2');
+  await page.selectOption('[data-testid="calib-target"]', '7');
+  await page.fill('#calibration input[name="seconds"]', '2');
+  await page.click('[data-testid="calib-start"]');
+  await page.waitForSelector('#calibration[data-state="collecting"]', { timeout: 5000 });
+  await page.waitForFunction(() => Number(document.querySelector('[data-testid="calib-progress"]').value) > 0, null, { timeout: 5000 });
+  check(true, `calibration progress shows: "${await page.textContent('[data-testid="calib-state"]')}"`);
+  await page.waitForSelector('#calibration[data-state="solved"], #calibration[data-state="failed"]', { timeout: 10000 });
+  const verdict = await page.textContent('[data-testid="calib-quality"]');
+  const calib = await getJson('/api/calibration');
+  const applyEnabled = await page.isEnabled('[data-testid="calib-apply"]');
+  check(verdict.length > 0 && applyEnabled === calib.result.solved, `calibration result and quality shown ("${verdict}"; apply ${applyEnabled ? 'enabled' : 'disabled'} for solved=${calib.result.solved})`);
+  await page.click('[data-testid="calib-cancel"]');
+  await page.waitForSelector('#calibration[data-state="idle"]', { timeout: 5000 });
+
+  // 6. Hub stops: the banner shows; hub returns: the page reconnects with tracker 7 restored.
   await stopHub(hub);
   await page.waitForSelector('[data-testid="banner"]:not(.hidden)', { timeout: 10000 });
   const banner = decodePng(await page.locator('[data-testid="banner"]').screenshot({ path: path.join(outDir, '05-banner.png') }));

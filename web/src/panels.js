@@ -86,7 +86,7 @@ class CalibrationPanel {
       return;
     }
     this.bar.value = Math.min(1, r.fraction || 0);
-    const secs = r.seconds ? `${fmt(r.fraction * r.seconds)} / ${fmt(r.seconds, 0)} s` : '';
+    const secs = `${fmt(Math.min(r.seconds, r.duration_s ?? r.seconds))} / ${fmt(r.duration_s, 0)} s`;
     this.stateLine.textContent = `${r.collecting ? 'collecting' : r.result ? 'done' : 'waiting'} ${secs} · tracker ${r.target} → ${r.reference} · samples ${r.reference_samples} / ${r.target_samples}`;
     const res = r.result;
     this.applyBtn.disabled = !(res && res.solved);
