@@ -3,9 +3,10 @@
 // demo's BVH take and synthetic people. The page loads from the hub, the skeletons move (two
 // screenshots differ), a synthetic tracker added through the form appears, a transform
 // change moves its skeleton (pixels), the playback timeline pauses, seeks (slider) and
-// plays the BVH source (position reported by the hub, pose by pixels), the "hub
-// unreachable" banner shows when the hub stops, and the page reconnects (with the added
-// tracker restored from the config file the hub saved it to) when it comes back.
+// plays the BVH source (position reported by the hub, pose by pixels), the calibration
+// panel shows a calibration's progress and verdict, the "hub unreachable" banner shows
+// when the hub stops, and the page reconnects (with the added tracker restored from the
+// config file the hub saved it to) when it comes back.
 //   node browser_test.mjs --motionhub BIN --chromium /usr/bin/chromium --web WEB_DIR --out DIR
 import { execFileSync, spawn } from 'node:child_process';
 import { createRequire } from 'node:module';
