@@ -547,10 +547,32 @@ struct Server::Impl {
         auto msg = std::make_shared<const std::string>(
             json{{"type", "status"}, {"status", api->status()}}.dump(-1, ' ', false, json::error_handler_t::replace));
         for (auto& s : all) s->send(msg, MsgKind::Status);
+        push_calibration_progress(all);
       }
       schedule_status();
     });
   }
+
+  // Calibration progress as an event while a calibration collects, and once more when it
+  // ends (with its result), through the capability's own GET: the same answer as
+  // GET /api/calibration. Status strand only.
+  void push_calibration_progress(const std::vector<std::shared_ptr<WsSession>>& all) {
+    if (!api->has_capability("calibration")) return;
+    ApiResponse res;
+    try {
+      res = api->handle(ApiRequest{"GET", "/api/calibration", {}, ""});
+    } catch (const std::exception&) {
+      return;
+    }
+    const bool collecting = res.status == 200 && res.body.value("collecting", false);
+    if (!collecting && !calibration_was_collecting) return;
+    calibration_was_collecting = collecting;
+    if (res.status != 200) return;  // cancelled meanwhile: nothing more to report
+    auto msg = std::make_shared<const std::string>(
+        json{{"type", "calibration"}, {"calibration", res.body}}.dump(-1, ' ', false, json::error_handler_t::replace));
+    for (auto& s : all) s->send(msg, MsgKind::Reliable);
+  }
+  bool calibration_was_collecting = false;  // status strand only
 
   json server_info() {
     std::lock_guard lock(persist_mutex);

@@ -2,6 +2,8 @@
 // synthetic tracker: auth, validation, size limits, traversal, CRUD, WebSocket frames.
 #include <gtest/gtest.h>
 
+#include <atomic>
+
 #include <condition_variable>
 #include <filesystem>
 #include <fstream>
@@ -331,6 +333,46 @@ TEST_F(ServerTest, WebSocketReceivesHelloThenFramesOfTheSyntheticTracker) {
   EXPECT_TRUE(hello);
   EXPECT_TRUE(frames);
   EXPECT_TRUE(status);
+}
+
+TEST_F(ServerTest, WebSocketPushesCalibrationProgressWhileCollectingAndTheResultOnce) {
+  hub_ = std::make_unique<mh::hub::Hub>(mh::core::builtin_registry(), mh::hub::HubOptions{},
+                                        mh::core::FactoryEnv{"", MH_DATA_DIR}, nullptr);
+  hub_->start();
+  mh::server::ServerOptions o;
+  o.port = 0;
+  o.status_interval_s = 0.05;
+  server_ = std::make_unique<mh::server::Server>(*hub_, mh::core::builtin_registry(), o);
+  // A calibration that collects for three status ticks, then reports its result.
+  auto polls = std::make_shared<std::atomic<int>>(0);
+  server_->set_capability("calibration", [polls](const mh::server::ApiRequest&, const std::string&, const json&) {
+    const int n = ++*polls;
+    json j = {{"collecting", n <= 3}, {"fraction", std::min(1.0, n / 3.0)}};
+    if (n > 3) j["result"] = {{"solved", true}};
+    return mh::server::ApiResponse{200, j};
+  });
+  server_->start();
+  namespace beast = boost::beast;
+  boost::asio::io_context ioc;
+  beast::websocket::stream<beast::tcp_stream> ws(ioc);
+  beast::get_lowest_layer(ws).connect({boost::asio::ip::make_address("127.0.0.1"), server_->port()});
+  beast::get_lowest_layer(ws).expires_after(std::chrono::seconds(10));
+  ws.handshake("127.0.0.1:" + std::to_string(server_->port()), "/ws?rate=0");
+  int collecting = 0, results = 0, statuses_after_result = 0;
+  while (statuses_after_result < 5) {  // five ticks after the result: no more calibration events
+    beast::flat_buffer buf;
+    ws.read(buf);
+    const auto m = json::parse(beast::buffers_to_string(buf.data()));
+    if (m["type"] == "calibration") {
+      EXPECT_EQ(results, 0) << "nothing after the final result";
+      if (m["calibration"]["collecting"] == true) ++collecting;
+      else if (m["calibration"].contains("result")) ++results;
+    }
+    if (m["type"] == "status" && results > 0) ++statuses_after_result;
+  }
+  EXPECT_GE(collecting, 1);
+  EXPECT_LE(collecting, 3);
+  EXPECT_EQ(results, 1);
 }
 
 TEST_F(ServerTest, WebSocketNeedsTheTokenWhenRequired) {
