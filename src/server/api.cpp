@@ -180,7 +180,7 @@ ApiResponse Api::handle(const ApiRequest& req) {
     if (!req.body.empty()) {
       try {
         body = json::parse(req.body);
-      } catch (const json::parse_error& e) {
+      } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
         fail(400, std::string("body is not valid JSON: ") + e.what());
       }
     }

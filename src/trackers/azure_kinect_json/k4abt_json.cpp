@@ -174,7 +174,7 @@ K4abtRecording parse_k4abt_json(std::string_view text, const std::string& file, 
   json doc;
   try {
     doc = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
     throw K4abtJsonError("", file + ": not valid JSON: " + e.what());
   }
   if (!doc.is_object()) throw K4abtJsonError("", file + ": expected a JSON object at the top, found " + kind(doc));

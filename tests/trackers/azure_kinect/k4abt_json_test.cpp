@@ -226,6 +226,14 @@ TEST(K4abtJson, HeaderKeysOfTheWrongTypeAreConfigErrors) {
   EXPECT_NE(error_of("").find("not valid JSON"), std::string::npos);
 }
 
+// Found by fuzz_k4abt_json: the JSON parser throws out_of_range, not parse_error, for a
+// number beyond double, which escaped the reader.
+TEST(K4abtJson, ANumberBeyondDoubleIsInvalidJsonNotACrash) {
+  EXPECT_NE(error_of("[0.485e668,-0.50791]").find("not valid JSON"), std::string::npos);
+  EXPECT_NE(error_of(R"({"frames": [{"frame_id": 0, "timestamp_usec": 1e999}]})").find("not valid JSON"),
+            std::string::npos);
+}
+
 TEST(K4abtJson, WriterRoundTripsBodiesExactlyEnough) {
   K4abtRecording r;
   r.sdk_version = "1.1.2";
