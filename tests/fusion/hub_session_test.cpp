@@ -14,6 +14,7 @@
 #include "fusion/calibration.hpp"
 #include "fusion_test_util.hpp"
 #include "hub/hub.hpp"
+#include "support/wait.hpp"
 
 void mh_register_tracker_synthetic(mh::core::Registry& r);
 void mh_register_processor_fusion(mh::core::Registry& r);
@@ -76,16 +77,7 @@ class StartTimes : public core::Output {
   std::map<core::TrackerId, std::int64_t> starts_;
 };
 
-// Polls `done` until true or `timeout`; waiting for wall-clock data to accumulate.
-template <typename F>
-bool wait_for(F done, std::chrono::seconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return true;
-}
+using mh::testing::wait_until;
 
 TEST(HubCalibration, SessionRecoversASimulatedTrackersFrameThenTheGroupFusesOnePerson) {
   core::Registry reg;
@@ -114,7 +106,7 @@ TEST(HubCalibration, SessionRecoversASimulatedTrackersFrameThenTheGroupFusesOneP
   hub.add_tracker(b);
   hub.start();
   session.start();
-  ASSERT_TRUE(wait_for([&] { return session.complete(); }, std::chrono::seconds(20)));
+  ASSERT_TRUE(wait_until([&] { return session.complete(); }, std::chrono::seconds(20)));
   session.stop_collecting();
   const auto r = session.solve();
   ASSERT_TRUE(r.solved) << r.to_json().dump(2);
@@ -128,7 +120,7 @@ TEST(HubCalibration, SessionRecoversASimulatedTrackersFrameThenTheGroupFusesOneP
   hub::TrackerConfig g{.id = 50, .type = "fusion"};
   g.params = {{"members", {1, 2}}, {"rate", 90.0}, {"time_offsets", {{"2", r.time_offset}}}};
   hub.add_processor(g);
-  ASSERT_TRUE(wait_for([&] { return fused_out->frames() >= 45; }, std::chrono::seconds(10)));
+  ASSERT_TRUE(wait_until([&] { return fused_out->frames() >= 45; }, std::chrono::seconds(10)));
   hub.stop();
   EXPECT_EQ(fused_out->max_people(), 1u);  // both members' bodies became one person
   EXPECT_EQ(fused_out->ids().size(), 1u);

@@ -13,21 +13,14 @@
 #include "record/take_reader.hpp"
 #include "record/take_writer.hpp"
 #include "take_test_util.hpp"
+#include "support/wait.hpp"
 
 using namespace mh;
 using namespace std::chrono_literals;
 
 namespace {
 
-template <typename F>
-bool wait_until(F cond, std::chrono::milliseconds timeout = 10s) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (!cond()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    std::this_thread::sleep_for(2ms);
-  }
-  return true;
-}
+using mh::testing::wait_until;
 
 record::RecorderOptions options(const std::filesystem::path& folder) {
   record::RecorderOptions o;

@@ -12,21 +12,14 @@
 #include "outputs/recorder/recorder_output.hpp"
 #include "record/recorder_control.hpp"
 #include "record/take_reader.hpp"
+#include "support/wait.hpp"
 
 using namespace mh;
 using namespace std::chrono_literals;
 
 namespace {
 
-template <typename F>
-bool wait_until(F cond, std::chrono::milliseconds timeout = 10s) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (!cond()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    std::this_thread::sleep_for(2ms);
-  }
-  return true;
-}
+using mh::testing::wait_until;
 
 std::uint16_t free_udp_port() {
   net::BindOptions b;

@@ -8,6 +8,7 @@
 #include "../../record/take_test_util.hpp"
 #include "support/tracker_harness.hpp"
 #include "trackers/take/take_tracker.hpp"
+#include "support/wait.hpp"
 
 using namespace mh;
 using namespace std::chrono_literals;
@@ -20,15 +21,7 @@ std::unique_ptr<core::Tracker> make(nlohmann::json params) {
   return type.create(core::Params(params), core::FactoryEnv{});
 }
 
-template <typename F>
-bool wait_until(F cond, std::chrono::milliseconds timeout = 10s) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (!cond()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    std::this_thread::sleep_for(2ms);
-  }
-  return true;
-}
+using mh::testing::wait_until;
 
 }  // namespace
 
