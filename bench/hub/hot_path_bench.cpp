@@ -5,21 +5,14 @@
 #include "core/posture.hpp"
 #include "hub/skeleton_ids.hpp"
 #include "net/mmh_protocol.hpp"
+#include "../bench_skeleton.hpp"
 #include "trackers/synthetic/synthetic_scene.hpp"
 
 namespace {
 
 using namespace mh;
 
-core::Skeleton walking_person() {
-  trackers::synthetic::SceneConfig cfg;
-  cfg.people = 1;
-  cfg.motion = trackers::synthetic::Motion::Walk;
-  trackers::synthetic::Scene scene(cfg);
-  core::Skeleton s;
-  scene.sample(1.234, 0, s);
-  return s;
-}
+using bench::walking_person;
 
 void BM_EncodeSkeleton(benchmark::State& state) {
   const auto s = walking_person();

@@ -8,6 +8,7 @@
 
 #include "net/mmh_protocol.hpp"
 #include "trackers/natnet/natnet_protocol.hpp"
+#include "../bench_skeleton.hpp"
 #include "trackers/synthetic/synthetic_scene.hpp"
 #include "trackers/vmc/vmc_encoder.hpp"
 #include "trackers/vmc/vmc_protocol.hpp"
@@ -18,15 +19,7 @@ namespace {
 
 using namespace mh;
 
-core::Skeleton walking_person() {
-  trackers::synthetic::SceneConfig cfg;
-  cfg.people = 1;
-  cfg.motion = trackers::synthetic::Motion::Walk;
-  trackers::synthetic::Scene scene(cfg);
-  core::Skeleton s;
-  scene.sample(1.234, 0, s);
-  return s;
-}
+using bench::walking_person;
 
 std::vector<std::uint8_t> read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
