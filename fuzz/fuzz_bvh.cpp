@@ -17,8 +17,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const BvhError&) {
     return 0;  // rejected with a located message: the expected outcome for garbage
   }
-  if (m.joints.empty() || m.frame_count == 0 || !(m.frame_time > 0))
-    __builtin_trap();  // parse() promised a playable motion
+  if (m.joints.empty() || !(m.frame_time > 0)) __builtin_trap();  // parse() promises a hierarchy and a frame time
+  if (m.frame_count == 0) return 0;  // "Frames: 0" parses; the bvh tracker refuses it ("the file has no frames")
   JointMapping map;
   try {
     map = build_mapping(m, "auto", {});
