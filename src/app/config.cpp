@@ -110,13 +110,17 @@ class Parser {
         cfg.hub.skeleton_timeout_s = number(v, "hub.skeleton_timeout", 0.01, 3600);
       } else if (key == "ring_capacity") {
         cfg.hub.ring_capacity = static_cast<std::size_t>(number(v, "hub.ring_capacity", 2, 65536));
+      } else if (key == "network_thread") {
+        auto s = v.value<std::string>();
+        if (!s || (*s != "hub" && *s != "io")) fail(&v, "hub.network_thread", "expected \"hub\" or \"io\"");
+        cfg.hub.network_thread = *s == "io" ? hub::NetworkThread::Io : hub::NetworkThread::Hub;
       } else if (key == "log_level") {
         static const std::set<std::string> levels = {"trace", "debug", "info", "warn", "error", "critical", "off"};
         auto s = v.value<std::string>();
         if (!s || !levels.count(*s)) fail(&v, "hub.log_level", "expected one of trace, debug, info, warn, error, critical, off");
         cfg.log_level = *s;
       } else {
-        fail(&v, "hub." + key, "unknown key (expected skeleton_timeout, ring_capacity, log_level)");
+        fail(&v, "hub." + key, "unknown key (expected skeleton_timeout, ring_capacity, network_thread, log_level)");
       }
     }
   }
@@ -463,6 +467,7 @@ std::string to_toml(const HubConfig& config) {
   toml::table hub;
   hub.insert("skeleton_timeout", config.hub.skeleton_timeout_s);
   hub.insert("ring_capacity", static_cast<std::int64_t>(config.hub.ring_capacity));
+  if (config.hub.network_thread == hub::NetworkThread::Io) hub.insert("network_thread", "io");
   hub.insert("log_level", config.log_level);
   root.insert("hub", std::move(hub));
   toml::array outputs;

@@ -2,6 +2,7 @@
 # nothing else of MotionHub; everything else depends on it.
 add_library(mh_core STATIC
   body_model.cpp
+  event_loop.cpp
   bone_agreement.cpp
   math.cpp
   params.cpp

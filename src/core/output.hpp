@@ -37,6 +37,12 @@ class Output {
   // in the tracker's own space with source body ids, before transform, id mapping and
   // posture. For recorders, which keep raw data so it can be re-processed later.
   virtual void on_raw_frame(const Frame&) {}
+  // The hub calls batch_until_flush(true) before the first frame and flush() after the
+  // frames of each pass (what one burst brought): a network output may then queue what
+  // on_frame() would send and send it all in flush(), in one syscall. Without it (a test
+  // or tool driving the output directly) on_frame() sends at once.
+  virtual void batch_until_flush(bool) {}
+  virtual void flush() {}
   virtual void on_event(const HubEvent&) {}
   // Counters for status displays; any thread (atomics only).
   virtual nlohmann::json status() const { return nlohmann::json::object(); }

@@ -68,7 +68,7 @@ void TrackerContext::publish() {
   stats_.frames.fetch_add(1, std::memory_order_relaxed);
   pending_ = nullptr;
   ring_.commit();
-  waker_.notify();
+  if (!quiet_publish_) waker_.notify();
 }
 
 bool TrackerContext::sleep_until(Clock::time_point t) {

@@ -2,7 +2,8 @@
 //
 // A tracker runs on its own thread (owned by the hub) inside run(), filling frames in
 // place in its own lock-free ring via TrackerContext and returning when a stop is
-// requested. It converts its system's skeleton into the hub's 21-joint model in its own
+// requested. A UDP tracker hands its sockets and decoder to net::receive_loop, which
+// serves them from the hub's network loop while its thread parks (no wake-up per burst). It converts its system's skeleton into the hub's 21-joint model in its own
 // coordinate frame; the hub then applies the tracker's transform, maps body ids, times
 // skeletons out and classifies posture. See docs/writing-a-tracker.md.
 #pragma once
@@ -65,6 +66,7 @@ struct TrackerStats {
 template <typename T>
 class SpscRing;
 class Waker;
+class EventLoop;
 
 // The tracker's handle on the hub, valid for the duration of run().
 // Thread-safety: for use by the tracker thread only (stop_requested from any thread).
@@ -88,6 +90,18 @@ class TrackerContext {
   // left it 0, the receive time; wakes the hub.
   void publish();
 
+  // The loop that serves this tracker's sockets (net::receive_loop attaches to it and the
+  // tracker thread parks), or nullptr: the tracker serves them on its own thread. Set by
+  // whoever runs the tracker, before run(). `loop_drains_ring`: the loop's thread is the
+  // ring's consumer and drains it after every dispatch, so publish() needs no wake-up.
+  void set_event_loop(EventLoop* loop, bool loop_drains_ring) {
+    loop_ = loop;
+    loop_drains_ring_ = loop_drains_ring;
+  }
+  EventLoop* event_loop() const { return loop_; }
+  // While a loop that drains the ring publishes for this tracker (net::receive_loop sets it).
+  void set_publish_quietly(bool quiet) { quiet_publish_ = quiet && loop_drains_ring_; }
+
   // Sleeps until `t` or a stop request. Returns false if stopping.
   bool sleep_until(Clock::time_point t);
 
@@ -106,6 +120,9 @@ class TrackerContext {
   TrackerStats& stats_;
   std::shared_ptr<spdlog::logger> log_;
   Frame* pending_ = nullptr;
+  EventLoop* loop_ = nullptr;
+  bool loop_drains_ring_ = false;
+  bool quiet_publish_ = false;
   RateLimiter malformed_limit_, error_limit_;
   std::mutex sleep_mutex_;
   std::condition_variable_any sleep_cv_;

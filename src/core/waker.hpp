@@ -33,6 +33,17 @@ class Waker {
   // since the previous wait_for() returned counts, even if it came while awake).
   bool wait_for(std::chrono::nanoseconds timeout);
 
+#if defined(__linux__)
+  // For a consumer that sleeps in its own epoll set (core::EventLoop) instead of
+  // wait_for(): fd() becomes readable on a notify() that finds the consumer asleep.
+  // begin_sleep() announces the sleep; false means a notify() is already pending (it is
+  // consumed: do not sleep). end_sleep() after the wait, `fd_readable` if epoll reported
+  // fd(); returns true if notified since begin_sleep().
+  int fd() const { return fd_; }
+  bool begin_sleep();
+  bool end_sleep(bool fd_readable);
+#endif
+
  private:
 #if defined(__linux__)
   enum State : std::uint32_t { kAwake = 0, kPending = 1, kSleeping = 2 };

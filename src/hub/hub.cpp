@@ -105,7 +105,11 @@ void validate_output_config(const core::Registry& registry, OutputConfig& cfg) {
 
 Hub::Hub(const core::Registry& registry, HubOptions options, core::FactoryEnv env,
          std::shared_ptr<spdlog::logger> log)
-    : registry_(registry), options_(options), env_(std::move(env)), log_(std::move(log)) {
+    : registry_(registry),
+      options_(options),
+      env_(std::move(env)),
+      log_(std::move(log)),
+      net_loop_(options.network_thread == NetworkThread::Hub ? waker_ : io_waker_) {
   if (!log_) log_ = spdlog::default_logger();
   env_.hub_status = [this] { return status(); };
   processor_frames_.resize(4);
@@ -118,6 +122,12 @@ void Hub::start() {
   if (running_) return;
   started_ns_ = rate_window_start_ns_ = core::now_ns();
   hub_thread_ = std::jthread([this](std::stop_token st) { hub_loop(st); });
+  if (options_.network_thread == NetworkThread::Io)
+    io_thread_ = std::jthread([this](std::stop_token st) {
+      net_loop_.claim_thread();
+      while (!st.stop_requested()) net_loop_.run_once(core::kNoDeadline);
+      net_loop_.close();
+    });
   running_ = true;
   for (auto& [id, slot] : slots_) {
     if (!slot->autostart) continue;
@@ -136,6 +146,11 @@ void Hub::stop() {
     for (auto& [id, slot] : slots_)
       if (slot->thread.joinable()) slot->thread.request_stop();
     for (auto& [id, slot] : slots_) stop_slot(*slot);
+    if (io_thread_.joinable()) {
+      io_thread_.request_stop();
+      io_waker_.notify();
+      io_thread_.join();
+    }
     if (hub_thread_.joinable()) {
       hub_thread_.request_stop();
       waker_.notify();
@@ -342,6 +357,7 @@ std::size_t Hub::add_output_locked(OutputConfig cfg, std::unique_ptr<core::Outpu
   slot->output = std::move(instance);
   slot->config = std::move(cfg);
   slot->output->start();
+  slot->output->batch_until_flush(true);
   on_hub_thread([this, slot] { hub_outputs_.push_back(slot); });
   outputs_.push_back(slot);
   log_->info("output '{}' ({}) added", slot->config.name, slot->config.type);
@@ -354,7 +370,10 @@ bool Hub::remove_output(std::size_t index) {
     std::lock_guard lock(control_mutex_);
     if (index >= outputs_.size()) return false;
     slot = outputs_[index];
-    on_hub_thread([this, slot] { std::erase(hub_outputs_, slot); });
+    on_hub_thread([this, slot] {
+      slot->output->flush();
+      std::erase(hub_outputs_, slot);
+    });
     outputs_.erase(outputs_.begin() + static_cast<std::ptrdiff_t>(index));
   }
   slot->output->stop();  // outside the lock, as in stop()
@@ -525,6 +544,7 @@ void Hub::run_slot(TrackerSlot& s, std::stop_token st, std::string error, std::s
     const std::int64_t started_ns = core::now_ns();
     try {
       core::TrackerContext ctx(s.config.id, st, s.ring, waker_, stats, s.log);
+      ctx.set_event_loop(&net_loop_, options_.network_thread == NetworkThread::Hub);
       t->run(ctx);
       stats.state = st.stop_requested() ? TrackerState::Stopped : TrackerState::Finished;
       if (!st.stop_requested()) s.log->info("finished");
@@ -597,31 +617,60 @@ void Hub::emit(const core::HubEvent& e) {
   if (event_observer_) event_observer_(e);
 }
 
+bool Hub::drain_rings() {
+  bool busy = false;
+  for (auto& sp : hub_slots_) {
+    TrackerSlot& slot = *sp;
+    // Bounded per pass so one flooding tracker cannot starve the others.
+    for (std::size_t n = 0; n < slot.ring.capacity(); ++n) {
+      core::Frame* f = slot.ring.front();
+      if (!f) break;
+      if (slot.enabled.load(std::memory_order_relaxed)) {
+        for (auto& o : hub_outputs_) o->output->on_raw_frame(*f);
+        process(slot, *f, core::now_ns(), false);
+      }
+      slot.ring.pop();
+      busy = true;
+    }
+  }
+  flush_outputs();
+  return busy;
+}
+
+void Hub::flush_outputs() {
+  if (!outputs_dirty_) return;
+  outputs_dirty_ = false;
+  for (auto& o : hub_outputs_) {
+    try {
+      o->output->flush();
+    } catch (const std::exception&) {
+      o->errors.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+  const std::int64_t sent = core::now_ns();
+  for (std::size_t i = 0; i < unflushed_; ++i) latency_.record(sent - unflushed_receive_ns_[i]);
+  unflushed_ = 0;
+}
+
 void Hub::hub_loop(std::stop_token st) {
   const std::int64_t timeout_ns = core::seconds_to_ns(options_.skeleton_timeout_s);
+  const bool serves_network = options_.network_thread == NetworkThread::Hub;
+  // What a UDP tracker published from the loop is processed and sent before the loop
+  // serves the next socket: one wake-up per burst, and no skeleton waits for the others.
+  if (serves_network) {
+    net_loop_.claim_thread();
+    net_loop_.set_after_dispatch([this] { drain_rings(); });
+  }
   while (!st.stop_requested()) {
     if (commands_pending_.load(std::memory_order_acquire)) run_commands();
 
-    bool busy = false;
-    for (auto& sp : hub_slots_) {
-      TrackerSlot& slot = *sp;
-      // Bounded per pass so one flooding tracker cannot starve the others.
-      for (std::size_t n = 0; n < slot.ring.capacity(); ++n) {
-        core::Frame* f = slot.ring.front();
-        if (!f) break;
-        if (slot.enabled.load(std::memory_order_relaxed)) {
-          for (auto& o : hub_outputs_) o->output->on_raw_frame(*f);
-          process(slot, *f, core::now_ns(), false);
-        }
-        slot.ring.pop();
-        busy = true;
-      }
-    }
+    const bool busy = drain_rings();
 
     std::int64_t now = core::now_ns();
     std::int64_t next = now + kMaxIdleWaitNs;
     if (busy || now >= processors_due_ns_) {
       poll_processors(now, next);
+      flush_outputs();
       now = core::now_ns();
     } else if (processors_due_ns_ < next) {
       next = processors_due_ns_;
@@ -641,8 +690,11 @@ void Hub::hub_loop(std::stop_token st) {
       rate_window_start_ns_ = now;
     }
 
-    if (!busy) waker_.wait_for(std::chrono::nanoseconds(std::max<std::int64_t>(next - now, 0)));
+    // Sleeps in the network loop (sockets, source timers and the waker) or on the waker.
+    if (serves_network) net_loop_.run_once(busy ? now : next);
+    else if (!busy) waker_.wait_for(std::chrono::nanoseconds(std::max<std::int64_t>(next - now, 0)));
   }
+  if (serves_network) net_loop_.close();
 }
 
 void Hub::poll_processors(std::int64_t now, std::int64_t& next) {
@@ -698,10 +750,13 @@ void Hub::process(TrackerSlot& slot, core::Frame& frame, std::int64_t now, bool 
       o->errors.fetch_add(1, std::memory_order_relaxed);
     }
   }
+  outputs_dirty_ = true;
+  // Latency counts to the send, which an output may defer to flush(): recorded there.
+  unflushed_receive_ns_[unflushed_++] = frame.receive_time_ns;
+  if (unflushed_ == unflushed_receive_ns_.size()) flush_outputs();
   if (!from_processor)
     for (auto& sp : hub_slots_)
       if (sp->processor) sp->processor->on_frame(frame);
-  latency_.record(core::now_ns() - frame.receive_time_ns);
   frames_processed_.fetch_add(1, std::memory_order_relaxed);
   skeletons_out_.fetch_add(kept, std::memory_order_relaxed);
 }

@@ -1,7 +1,10 @@
 // The real-time engine: owns tracker threads, the hub thread and the outputs.
 //
-// Data flows one way: each tracker thread fills frames in its own lock-free ring; the hub
-// thread wakes on an eventfd, drains the rings, applies each tracker's transform (into hub
+// Data flows one way: each tracker fills frames in its own lock-free ring, a file or
+// device tracker from its own thread, a UDP tracker from the hub's network loop (an epoll
+// set of every UDP tracker's sockets that the hub thread sleeps in, so a datagram burst
+// costs one wake-up: its tracker thread only supervises and parks). The hub thread drains
+// the rings, applies each tracker's transform (into hub
 // space), maps source body ids to stable hub ids, times out lost skeletons, classifies
 // posture, and hands every frame to the outputs. Frames are processed in place in the
 // ring slot: the hot path does not allocate, lock or log.
@@ -14,6 +17,7 @@
 
 #include <spdlog/logger.h>
 
+#include <array>
 #include <atomic>
 #include <functional>
 #include <map>
@@ -25,6 +29,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/event_loop.hpp"
 #include "core/math.hpp"
 #include "core/processor.hpp"
 #include "core/registry.hpp"
@@ -62,10 +67,18 @@ struct RetryPolicy {
   double reset_after_s = 10.0;
 };
 
+// Which thread runs the network loop that serves every UDP tracker's sockets.
+//   Hub: the hub thread itself; a datagram burst is received, decoded, processed and sent
+//        in one wake-up (the default: measured fastest, docs/PERFORMANCE.md).
+//   Io:  one I/O thread that hands frames to the hub thread through its waker (two
+//        wake-ups per burst; kept for comparison and for pinning the I/O on its own core).
+enum class NetworkThread : std::uint8_t { Hub, Io };
+
 struct HubOptions {
   double skeleton_timeout_s = 0.5;  // a skeleton not seen for this long is removed
   std::size_t ring_capacity = 64;   // frames buffered per tracker between its thread and the hub
   RetryPolicy retry;
+  NetworkThread network_thread = NetworkThread::Hub;
 };
 
 // Validates `cfg.params` against the type's ParamSpecs in place (defaults filled in).
@@ -141,6 +154,10 @@ class Hub {
   using Command = std::function<void()>;
 
   void hub_loop(std::stop_token st);
+  // Processes what the trackers published (bounded per ring), then flushes the outputs.
+  // True if there was anything.
+  bool drain_rings();
+  void flush_outputs();
   void run_commands();
   // Runs `cmd` on the hub thread and waits for it (or runs it here if the hub is stopped).
   void on_hub_thread(Command cmd);
@@ -184,6 +201,13 @@ class Hub {
   std::atomic<bool> commands_pending_{false};
 
   core::Waker waker_;
+  // The network loop: on the hub thread (sleeps on waker_) or on io_thread_ (io_waker_).
+  core::Waker io_waker_;
+  core::EventLoop net_loop_;
+  std::jthread io_thread_;
+  bool outputs_dirty_ = false;  // hub thread: frames went out since the last flush
+  std::array<std::int64_t, 64> unflushed_receive_ns_{};  // their receive times, for latency_
+  std::size_t unflushed_ = 0;
   std::jthread hub_thread_;
   std::atomic<bool> running_{false};
 

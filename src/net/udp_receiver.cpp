@@ -3,8 +3,10 @@
 #include <fmt/format.h>
 #include <poll.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <stdexcept>
 
 #include "core/time.hpp"
 
@@ -117,6 +119,146 @@ void report_receive_error(core::TrackerContext& ctx, int error) {
 
 void throw_receive_failed(int error) {
   throw NetError(std::string("receive keeps failing: ") + std::strerror(error), NetError::Field::None, error);
+}
+
+}  // namespace mh::net
+
+namespace mh::net {
+
+namespace {
+constexpr std::int64_t kErrorPauseNs = 10'000'000;  // a socket error mutes the socket this long
+
+// Errors a UDP socket reports for an ICMP message about a peer it sent to: the peer's
+// problem, not the socket's.
+bool peer_error(int error) { return error == ECONNREFUSED || error == EHOSTUNREACH || error == ENETUNREACH; }
+}  // namespace
+
+DatagramSource::DatagramSource(core::TrackerContext& ctx, std::span<UdpSocket* const> sockets, DatagramBatch& batch)
+    : ctx_(ctx), batch_(batch) {
+  for (UdpSocket* s : sockets) {
+    if (socket_count_ == kMaxLoopSockets) throw std::logic_error("receive_loop: too many sockets");
+    sockets_[socket_count_] = s;
+    fds_[socket_count_++] = s->fd();
+  }
+}
+
+std::int64_t DatagramSource::deadline() const { return std::min(handler_deadline_, unmute_at_); }
+
+void DatagramSource::schedule(std::int64_t now_ns) {
+  const std::chrono::milliseconds w = handler_wait();
+  if (w == kWaitForever) handler_deadline_ = core::kNoDeadline;
+  else handler_deadline_ = now_ns + std::chrono::duration_cast<std::chrono::nanoseconds>(w).count();
+}
+
+void DatagramSource::fail(int error, std::string what) {
+  {
+    std::lock_guard lock(park_mutex_);
+    failure_ = std::move(what);
+    failed_.store(error ? error : -1, std::memory_order_release);
+  }
+  park_cv_.notify_all();
+  for (std::size_t i = 0; i < socket_count_; ++i) loop_->watch(*this, fds_[i], false);
+  handler_deadline_ = unmute_at_ = core::kNoDeadline;
+}
+
+void DatagramSource::mute(int fd, std::int64_t now_ns) {
+  loop_->watch(*this, fd, false);
+  muted_fd_ = fd;
+  unmute_at_ = now_ns + kErrorPauseNs;
+}
+
+void DatagramSource::on_readable(int fd, std::int64_t now_ns) {
+  if (failed_.load(std::memory_order_relaxed)) return;
+  UdpSocket* socket = nullptr;
+  for (std::size_t i = 0; i < socket_count_; ++i)
+    if (fds_[i] == fd) socket = sockets_[i];
+  if (!socket) return;
+  try {
+    RecvStatus st = batch_.receive(*socket, std::chrono::milliseconds(0));
+    while (st == RecvStatus::Error && peer_error(batch_.error())) st = batch_.receive(*socket, std::chrono::milliseconds(0));
+    if (st == RecvStatus::Error) {
+      handler_error();
+      report_receive_error(ctx_, batch_.error());
+      if (++errors_in_a_row_ >= kMaxConsecutiveReceiveErrors) {
+        fail(batch_.error(), {});
+        return;
+      }
+      mute(fd, now_ns);  // a persistent socket error must not spin the loop
+      schedule(now_ns);
+      return;
+    }
+    errors_in_a_row_ = 0;
+    if (st == RecvStatus::Timeout) return;  // readable, but another reader or a bad checksum took it
+    for (const Datagram& d : batch_) {
+      if (d.truncated) report_oversized(ctx_, d);
+      else handler_datagram(d);
+    }
+    // Nothing more queued and nothing worth waiting for: the frame is complete now.
+    if (batch_.drained() && handler_wait().count() == 0) handler_idle();
+    schedule(now_ns);
+    // A full batch leaves more queued: the loop reports the socket again at once, before a
+    // zero wait's deadline (1 ms later) would end the frame.
+    if (handler_deadline_ <= now_ns) handler_deadline_ = now_ns + 1'000'000;
+  } catch (const std::exception& e) {
+    fail(0, e.what());
+  }
+}
+
+void DatagramSource::on_deadline(std::int64_t now_ns) {
+  if (failed_.load(std::memory_order_relaxed)) return;
+  try {
+    if (unmute_at_ <= now_ns) {
+      unmute_at_ = core::kNoDeadline;
+      loop_->watch(*this, muted_fd_, true);
+    }
+    if (handler_deadline_ <= now_ns) {
+      handler_idle();
+      schedule(now_ns);
+      // A handler that still wants zero wait is asked again in a millisecond, not spun.
+      if (handler_deadline_ <= now_ns) handler_deadline_ = now_ns + 1'000'000;
+    }
+  } catch (const std::exception& e) {
+    fail(0, e.what());
+  }
+}
+
+void DatagramSource::serve() {
+  const std::span<const int> fds(fds_, socket_count_);
+  schedule(core::now_ns());  // the handler's first wait
+  if (core::EventLoop* hub_loop = ctx_.event_loop()) {
+    loop_ = hub_loop;
+    ctx_.set_publish_quietly(true);
+    const int err = hub_loop->attach(*this, fds);
+    if (err == 0) {
+      {
+        std::unique_lock lock(park_mutex_);
+        park_cv_.wait(lock, ctx_.stop_token(), [&] { return failed_.load(std::memory_order_acquire) != 0; });
+      }
+      hub_loop->detach(*this);
+    }
+    ctx_.set_publish_quietly(false);
+    if (err != 0 && err != ESHUTDOWN) throw_receive_failed(err);
+    if (err == 0) {
+      if (const int f = failed_.load(std::memory_order_acquire)) {
+        if (!failure_.empty()) throw std::runtime_error(failure_);
+        throw_receive_failed(f);
+      }
+      return;
+    }
+  }
+  // No hub loop (a tracker run on its own, or the hub's loop closed): serve from here.
+  core::Waker waker;
+  core::EventLoop own(waker);
+  own.claim_thread();
+  loop_ = &own;
+  if (const int err = own.attach(*this, fds)) throw_receive_failed(err);
+  std::stop_callback wake(ctx_.stop_token(), [&waker] { waker.notify(); });
+  while (!ctx_.stop_requested() && failed_.load(std::memory_order_relaxed) == 0) own.run_once(core::kNoDeadline);
+  own.detach(*this);
+  if (const int f = failed_.load(std::memory_order_acquire)) {
+    if (!failure_.empty()) throw std::runtime_error(failure_);
+    throw_receive_failed(f);
+  }
 }
 
 }  // namespace mh::net

@@ -2,8 +2,9 @@
 // timeout, take every queued datagram in one syscall, report oversized datagrams and
 // socket errors the same way, hand each datagram to the tracker's decoder.
 //
-// Thread-safety: a DatagramBatch and the loop run on one tracker thread; datagrams() may
-// be read from any thread. Nothing here allocates after the DatagramBatch is built, takes
+// Thread-safety: a DatagramBatch and the loop's handler run on one thread at a time (the
+// hub's network loop, or the tracker thread without one); datagrams() may be read from
+// any thread. Nothing here allocates after the DatagramBatch is built, takes
 // a lock or logs per datagram (problems go through TrackerContext's rate-limited reports).
 #pragma once
 
@@ -12,10 +13,15 @@
 #include <atomic>
 #include <chrono>
 #include <concepts>
+#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <mutex>
+#include <span>
+#include <string>
 
+#include "core/event_loop.hpp"
 #include "core/tracker.hpp"
 #include "net/udp_socket.hpp"
 
@@ -95,8 +101,13 @@ void report_receive_error(core::TrackerContext& ctx, int error);
 // Throws NetError "receive keeps failing: <strerror>" (receive_loop's give-up).
 [[noreturn]] void throw_receive_failed(int error);
 
+// A handler's wait() when it has nothing to time out (no frame open, nothing to expire):
+// the tracker costs no wake-up until a datagram arrives.
+inline constexpr std::chrono::milliseconds kWaitForever = std::chrono::milliseconds::max();
+
 // What receive_loop() needs from a tracker:
-//   wait()                 how long to wait for the next datagram now (0 = only take what is queued)
+//   wait()                 how long to wait for the next datagram now (0 = only take what is
+//                          queued, kWaitForever = no timeout); asked after every batch
 //   on_datagram(d)         one datagram that fits (decode, group, publish)
 //   on_idle()              the wait ended with nothing queued (publish what is grouped)
 // and optionally
@@ -110,47 +121,90 @@ concept DatagramHandler = requires(H h, const Datagram& d) {
 
 // Socket errors in a row (10 ms apart) after which the socket counts as broken: about 1 s.
 inline constexpr int kMaxConsecutiveReceiveErrors = 100;
+// Sockets one receive_loop serves (a data and a command channel, say).
+inline constexpr std::size_t kMaxLoopSockets = 4;
 
-// Receives on `socket` until ctx.stop_requested(). Oversized datagrams and errors are
-// reported here; everything else goes to `handler` in arrival order. A zero wait right
-// after a batch that drained the socket counts as idle without another syscall. A stop
-// request ends a wait at once (ctx.stop_fd()). A socket that fails on every receive for
-// about a second throws NetError, so the hub replaces the tracker with a fresh one (new
-// socket) after its backoff instead of the thread spinning on a dead socket.
+// The handler-independent part of receive_loop(): a core::EventLoop source over the
+// tracker's sockets. One recvmmsg per readable socket per pass (so a flooding socket
+// cannot starve the others, and the hub drains what was published after each), oversized
+// datagrams and socket errors reported alike for every tracker, the handler's wait() as
+// the source's deadline. An ICMP error a socket reports for a peer it sent to (a NatNet
+// server not up yet) is no socket failure. A socket that fails for about a second, or a
+// handler that throws, ends the tracker (NetError), so the hub retries it with a fresh one.
+class DatagramSource : public core::EventLoop::Source {
+ public:
+  DatagramSource(core::TrackerContext& ctx, std::span<UdpSocket* const> sockets, DatagramBatch& batch);
+  // Serves the sockets until a stop request: from the context's event loop (the hub's;
+  // this thread parks) or, without one, from a loop on this thread. Throws NetError when
+  // a socket keeps failing, and what the handler threw otherwise.
+  void serve();
+
+  void on_readable(int fd, std::int64_t now_ns) final;
+  void on_deadline(std::int64_t now_ns) final;
+  std::int64_t deadline() const final;
+
+ protected:
+  virtual std::chrono::milliseconds handler_wait() = 0;
+  virtual void handler_datagram(const Datagram& d) = 0;
+  virtual void handler_idle() = 0;
+  virtual void handler_error() = 0;
+
+ private:
+  void schedule(std::int64_t now_ns);  // the handler's next deadline from its wait()
+  void fail(int error, std::string what);
+  void mute(int fd, std::int64_t now_ns);
+
+  core::TrackerContext& ctx_;
+  UdpSocket* sockets_[kMaxLoopSockets] = {};
+  int fds_[kMaxLoopSockets] = {};
+  std::size_t socket_count_ = 0;
+  DatagramBatch& batch_;
+  core::EventLoop* loop_ = nullptr;
+  std::int64_t handler_deadline_ = core::kNoDeadline;
+  std::int64_t unmute_at_ = core::kNoDeadline;
+  int muted_fd_ = -1;
+  int errors_in_a_row_ = 0;
+  // Failure, set on the loop's thread, seen by the parked tracker thread.
+  std::atomic<int> failed_{0};
+  std::string failure_;
+  std::mutex park_mutex_;
+  std::condition_variable_any park_cv_;
+};
+
+template <DatagramHandler H>
+class HandlerSource final : public DatagramSource {
+ public:
+  HandlerSource(core::TrackerContext& ctx, std::span<UdpSocket* const> sockets, DatagramBatch& batch, H& handler)
+      : DatagramSource(ctx, sockets, batch), handler_(handler) {}
+
+ private:
+  std::chrono::milliseconds handler_wait() override { return handler_.wait(); }
+  void handler_datagram(const Datagram& d) override { handler_.on_datagram(d); }
+  void handler_idle() override { handler_.on_idle(); }
+  void handler_error() override {
+    if constexpr (requires { handler_.on_error(); }) handler_.on_error();
+    else handler_.on_idle();
+  }
+  H& handler_;
+};
+
+// Receives on `sockets` until ctx.stop_requested(). Oversized datagrams and errors are
+// reported here; everything else goes to `handler` in arrival order per socket. A zero
+// wait right after a batch that drained the socket counts as idle without another
+// syscall. With the hub's event loop in the context the handler runs on the hub thread
+// and the calling thread parks; a stop request ends either at once. A socket that fails
+// on every receive for about a second throws NetError, so the hub replaces the tracker
+// with a fresh one (new socket) after its backoff.
+template <DatagramHandler H>
+void receive_loop(core::TrackerContext& ctx, std::span<UdpSocket* const> sockets, DatagramBatch& batch, H& handler) {
+  HandlerSource<H> source(ctx, sockets, batch, handler);
+  source.serve();
+}
+
 template <DatagramHandler H>
 void receive_loop(core::TrackerContext& ctx, UdpSocket& socket, DatagramBatch& batch, H& handler) {
-  bool empty_known = false;  // the last receive found the socket empty
-  int errors_in_a_row = 0;
-  while (!ctx.stop_requested()) {
-    const std::chrono::milliseconds wait = handler.wait();
-    if (wait.count() == 0 && empty_known) {
-      empty_known = false;
-      handler.on_idle();
-      continue;
-    }
-    const RecvStatus st = batch.receive(socket, wait, ctx.stop_fd());
-    if (st != RecvStatus::Error) errors_in_a_row = 0;
-    if (st == RecvStatus::Timeout) {
-      empty_known = false;
-      handler.on_idle();
-      continue;
-    }
-    if (st == RecvStatus::Error) {
-      empty_known = false;
-      if constexpr (requires { handler.on_error(); }) handler.on_error();
-      else handler.on_idle();
-      report_receive_error(ctx, batch.error());
-      if (++errors_in_a_row >= kMaxConsecutiveReceiveErrors) throw_receive_failed(batch.error());
-      // A persistent socket error must not spin the thread.
-      ctx.sleep_until(core::Clock::now() + std::chrono::milliseconds(10));
-      continue;
-    }
-    for (const Datagram& d : batch) {
-      if (d.truncated) report_oversized(ctx, d);
-      else handler.on_datagram(d);
-    }
-    empty_known = batch.drained();
-  }
+  UdpSocket* sockets[1] = {&socket};
+  receive_loop(ctx, std::span<UdpSocket* const>(sockets), batch, handler);
 }
 
 }  // namespace mh::net

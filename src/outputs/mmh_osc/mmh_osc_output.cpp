@@ -134,20 +134,35 @@ void MmhOscOutput::on_frame(const core::Frame& frame) {
   }
   bump(frames_);
   const auto frame_index = static_cast<std::int32_t>(static_cast<std::uint32_t>(frame.sequence));
-  // Encode the whole frame first, then hand each destination all of its datagrams in one
-  // sendmmsg: one syscall per frame and destination instead of one per skeleton.
-  const std::size_t count = std::min<std::size_t>(frame.skeleton_count, kMaxDatagrams);
+  const std::size_t count = std::min<std::size_t>(frame.skeleton_count, core::kMaxSkeletonsPerFrame);
+  if (queued_ + count > kMaxDatagrams) flush();
   for (std::size_t i = 0; i < count; ++i) {
     const core::Skeleton& s = frame.skeletons[i];
     // 65535*1000+999 still fits an int32: the documented id scheme never overflows here.
     static_assert(std::int64_t{std::numeric_limits<core::TrackerId>::max()} * 1000 + core::kMaxSkeletonId <=
                   std::numeric_limits<std::int32_t>::max());
     const auto wire_id = static_cast<std::int32_t>(std::int32_t{frame.tracker_id} * 1000 + s.id);
-    const std::size_t n = mmh::encode(s, wire_id, s.posture, frame_index, config_.layout, bufs_[i], sizeof(bufs_[i]));
-    out_[i] = {bufs_[i], n};
+    const std::size_t q = queued_++;
+    const std::size_t n = mmh::encode(s, wire_id, s.posture, frame_index, config_.layout, bufs_[q], sizeof(bufs_[q]));
+    out_[q] = {bufs_[q], n};
+    receive_ns_[q] = frame.receive_time_ns;
   }
   bump(skeletons_, count);
+  if (!batching_) flush();
+}
+
+void MmhOscOutput::batch_until_flush(bool on) {
+  if (!on) flush();
+  batching_ = on;
+}
+
+void MmhOscOutput::flush() {
+  const std::size_t count = queued_;
   if (count == 0) return;
+  queued_ = 0;
+  if (!socket_.is_open()) return;
+  // Every queued datagram to each destination in one sendmmsg: one syscall per pass (or
+  // frame) and destination instead of one per skeleton.
   for (const auto& to : config_.destinations) {
     const std::size_t sent = socket_.send_batch(std::span(out_.data(), count), to, std::span(results_.data(), count));
     bump(datagrams_, sent);
@@ -156,10 +171,9 @@ void MmhOscOutput::on_frame(const core::Frame& frame) {
       else count_send_failure(results_[i], to);
     }
   }
-  if (frame.receive_time_ns > 0) {
-    const std::int64_t latency = core::now_ns() - frame.receive_time_ns;
-    for (std::size_t i = 0; i < count; ++i) latency_.record(latency);  // one sample per skeleton, as before
-  }
+  const std::int64_t now = core::now_ns();
+  for (std::size_t i = 0; i < count; ++i)  // one sample per skeleton
+    if (receive_ns_[i] > 0) latency_.record(now - receive_ns_[i]);
 }
 
 nlohmann::json MmhOscOutput::status() const {

@@ -49,6 +49,8 @@ class MmhOscOutput : public core::Output {
   void start() override;
   void stop() override;
   void on_frame(const core::Frame& frame) override;
+  void batch_until_flush(bool on) override;
+  void flush() override;
   nlohmann::json status() const override;
 
   const std::vector<net::Endpoint>& destinations() const { return config_.destinations; }
@@ -63,11 +65,16 @@ class MmhOscOutput : public core::Output {
   Config config_;
   std::bitset<65536> wanted_;  // tracker ids to send, when config_.trackers is not empty
   net::UdpSocket socket_;
-  // One encoded datagram per skeleton of the frame being sent (hub thread only).
-  static constexpr std::size_t kMaxDatagrams = core::kMaxSkeletonsPerFrame;
+  // Encoded datagrams not sent yet (hub thread only): the frame being sent, or with
+  // batching, the frames of the hub's pass until flush(); sent with one sendmmsg per
+  // destination. A frame that would not fit sends what is queued first.
+  static constexpr std::size_t kMaxDatagrams = 4 * core::kMaxSkeletonsPerFrame;
   alignas(8) char bufs_[kMaxDatagrams][net::mmh::kDatagramSize];
   std::array<net::OutDatagram, kMaxDatagrams> out_{};
   std::array<net::SendResult, kMaxDatagrams> results_{};
+  std::array<std::int64_t, kMaxDatagrams> receive_ns_{};  // each queued datagram's frame receive time
+  std::size_t queued_ = 0;
+  bool batching_ = false;
 
   std::atomic<std::uint64_t> frames_{0}, skeletons_{0}, datagrams_{0}, bytes_{0};
   std::atomic<std::uint64_t> send_errors_{0}, dropped_{0}, filtered_{0};
