@@ -1,7 +1,6 @@
 #include "trackers/natnet/natnet_tracker.hpp"
 
 #include <fmt/format.h>
-#include <poll.h>
 
 #include <charconv>
 #include <cmath>
@@ -19,11 +18,12 @@ using core::ParamSpec;
 using core::ParamType;
 
 namespace {
-constexpr auto kPollInterval = std::chrono::milliseconds(100);  // stop-token latency bound
-constexpr std::int64_t kRetryNs = 1'000'000'000;                 // connect / model request retry
-constexpr std::int64_t kSilenceNs = 2'000'000'000;               // server silent: ping again
-constexpr std::size_t kDrainLimit = 256;                         // datagrams per socket per wake-up
-constexpr std::size_t kRecvBatch = 4;                            // datagrams per recvmmsg
+constexpr std::int64_t kRetryNs = 1'000'000'000;    // connect / model request retry
+constexpr std::int64_t kSilenceNs = 2'000'000'000;  // server silent: ping again
+// Datagrams per recvmmsg. receive_loop takes one batch per readable socket per pass and
+// asks wait() (the timers) after each, so a flood on one socket starves neither the other
+// socket nor the connect / model / keep-alive timers.
+constexpr std::size_t kRecvBatch = 4;
 
 std::uint32_t pack(Version v) {
   return (std::uint32_t{v.major} << 24) | (std::uint32_t{v.minor} << 16) | (std::uint32_t{v.build} << 8) | v.revision;
@@ -194,9 +194,35 @@ void NatNetTracker::send_model_request() {
 }
 
 void NatNetTracker::request_model() {
-  // run() sends it at next_model_ns_, which is at least a retry interval after the last
-  // request, so a stream of frames naming an unknown skeleton asks once a second.
+  // run_timers() sends it at next_model_ns_, which is at least a retry interval after the
+  // last request, so a stream of frames naming an unknown skeleton asks once a second.
   model_wanted_ = true;
+}
+
+std::int64_t NatNetTracker::run_timers(std::int64_t now) {
+  const bool connected = connected_.load(std::memory_order_relaxed);
+  // Connect until the server answers; ping again when it has gone quiet.
+  const std::int64_t silent_at = last_heard_ns_ + kSilenceNs + 1;  // "silent": more than kSilenceNs
+  if ((!connected || now >= silent_at) && now >= next_connect_ns_) {
+    send_connect();
+    next_connect_ns_ = now + kRetryNs;
+  }
+  if (model_wanted_ && version_known_ && now >= next_model_ns_) {
+    send_model_request();
+    next_model_ns_ = now + kRetryNs;
+  }
+  if (!config_.multicast && connected && now >= next_keepalive_ns_) {
+    // Unicast servers drop clients that stop sending.
+    std::uint8_t ka[8];
+    (void)command_.send_to(ka, encode_keep_alive(ka, sizeof(ka)), server_);
+    next_keepalive_ns_ = now + kRetryNs;
+  }
+  // When one of them is due next. A datagram can change what is due (a server info
+  // connects, a frame wants the model); receive_loop asks wait() again after every batch.
+  std::int64_t next = connected ? std::max(next_connect_ns_, silent_at) : next_connect_ns_;
+  if (model_wanted_ && version_known_) next = std::min(next, next_model_ns_);
+  if (!config_.multicast && connected) next = std::min(next, next_keepalive_ns_);
+  return next;
 }
 
 void NatNetTracker::run(core::TrackerContext& ctx) {
@@ -207,57 +233,24 @@ void NatNetTracker::run(core::TrackerContext& ctx) {
   last_heard_ns_ = start;
   sequence_.reset();
   model_wanted_ = true;
-  // The third descriptor is the context's stop fd: a stop request ends the wait at once.
-  pollfd fds[3] = {{data_.fd(), POLLIN, 0}, {command_.fd(), POLLIN, 0}, {ctx.stop_fd(), POLLIN, 0}};
-  net::UdpSocket* socks[2] = {&data_, &command_};
-  char why[160];
-  while (!ctx.stop_requested()) {
-    const std::int64_t now = core::now_ns();
-    // Connect until the server answers; ping again when it has gone quiet.
-    const bool silent = now - last_heard_ns_ > kSilenceNs;
-    if ((!connected_.load(std::memory_order_relaxed) || silent) && now >= next_connect_ns_) {
-      send_connect();
-      next_connect_ns_ = now + kRetryNs;
-    }
-    if (model_wanted_ && version_known_ && now >= next_model_ns_) {
-      send_model_request();
-      next_model_ns_ = now + kRetryNs;
-    }
-    if (!config_.multicast && connected_.load(std::memory_order_relaxed) && now >= next_keepalive_ns_) {
-      // Unicast servers drop clients that stop sending.
-      std::uint8_t ka[8];
-      (void)command_.send_to(ka, encode_keep_alive(ka, sizeof(ka)), server_);
-      next_keepalive_ns_ = now + kRetryNs;
-    }
+  run_timers(start);  // the first connect goes out now
 
-    fds[0].revents = fds[1].revents = fds[2].revents = 0;
-    const int ready = ::poll(fds, 3, static_cast<int>(kPollInterval.count()));
-    if (ready < 0) {
-      if (errno == EINTR) continue;
-      const auto res = fmt::format_to_n(why, sizeof(why) - 1, "poll failed: {}", std::strerror(errno));
-      *res.out = '\0';
-      ctx.report_error(why);
-      ctx.sleep_until(core::Clock::now() + std::chrono::milliseconds(10));
-      continue;
+  // Served by receive_loop on both sockets: from the hub's network loop (this thread
+  // parks) or, without one, on this thread; the handler runs on one thread at a time.
+  struct Handler {
+    NatNetTracker& self;
+    core::TrackerContext& ctx;
+    // Runs what is due and waits until the next timer; a stop ends the wait at once.
+    std::chrono::milliseconds wait() {
+      const std::int64_t now = core::now_ns();
+      const std::int64_t ns = self.run_timers(now) - now;
+      return std::chrono::milliseconds(std::max<std::int64_t>(1, (ns + 999'999) / 1'000'000));
     }
-    for (int s = 0; s < 2; ++s) {
-      if (!(fds[s].revents & (POLLIN | POLLERR))) continue;
-      for (std::size_t k = 0; k < kDrainLimit; k += batch_.capacity()) {
-        const auto st = batch_.receive(*socks[s], std::chrono::milliseconds(0));
-        if (st == net::RecvStatus::Timeout) break;
-        if (st == net::RecvStatus::Error) {
-          // ICMP port unreachable from a server that is not up yet lands here; not fatal.
-          if (batch_.error() != ECONNREFUSED) net::report_receive_error(ctx, batch_.error());
-          break;
-        }
-        for (const net::Datagram& d : batch_) {
-          if (d.truncated) net::report_oversized(ctx, d);
-          else handle(ctx, d);
-        }
-        if (batch_.drained()) break;
-      }
-    }
-  }
+    void on_idle() { self.run_timers(core::now_ns()); }
+    void on_datagram(const net::Datagram& d) { self.handle(ctx, d); }
+  } handler{*this, ctx};
+  net::UdpSocket* sockets[2] = {&data_, &command_};
+  net::receive_loop(ctx, std::span<net::UdpSocket* const>(sockets), batch_, handler);
 }
 
 void NatNetTracker::malformed(core::TrackerContext& ctx, const char* what, const Result& r, std::size_t n) {

@@ -25,8 +25,13 @@
 // value, and anything a datagram makes the decode path throw, are malformed (counted,
 // never published); names are shown as UTF-8 (Latin-1/1252 names converted).
 //
+// Both sockets and the timers (connect retries, model requests, unicast keep-alives,
+// silence detection) are served by net::receive_loop: from the hub's network loop, or the
+// tracker thread without one; no timer fires while nothing is due.
+//
 // Sockets are bound at construction (ConfigError naming the key). Thread-safety: run() on
-// the tracker thread; info() and the endpoint getters from any thread.
+// the tracker thread, its handler on the thread serving the sockets (one at a time);
+// info() and the endpoint getters from any thread.
 #pragma once
 
 #include <array>
@@ -90,6 +95,9 @@ class NatNetTracker : public core::Tracker {
   void on_model_def(core::TrackerContext& ctx, const std::uint8_t* p, std::size_t n);
   void on_frame(core::TrackerContext& ctx, const std::uint8_t* p, std::size_t n, std::int64_t arrival_ns);
   void request_model();
+  // Sends what is due at `now` (connect, model request, keep-alive); returns when the next
+  // one is due (steady ns).
+  std::int64_t run_timers(std::int64_t now);
   void send_connect();
   void send_model_request();
   void malformed(core::TrackerContext& ctx, const char* what, const Result& r, std::size_t n);
@@ -99,7 +107,7 @@ class NatNetTracker : public core::Tracker {
   net::UdpSocket data_, command_;
   net::Endpoint data_local_, command_local_, server_;
 
-  // Tracker-thread state.
+  // Receive-loop state (the thread serving the sockets).
   bool version_known_ = false;
   Version version_{};
   bool model_wanted_ = true;

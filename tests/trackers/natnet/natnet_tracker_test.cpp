@@ -12,8 +12,12 @@
 #include <mutex>
 #include <thread>
 
+#include <spdlog/sinks/null_sink.h>
+
 #include "core/body_model.hpp"
+#include "core/event_loop.hpp"
 #include "core/registry.hpp"
+#include "core/spsc_ring.hpp"
 #include "support/tracker_harness.hpp"
 #include "support/udp_loopback.hpp"
 #include "trackers/natnet/natnet_encoder.hpp"
@@ -350,6 +354,113 @@ TEST(NatNetTracker, UnknownSkeletonTriggersANewModelRequest) {
   s.motive.send_frame(*people.frame(1, BoneCoordinates::Local, UpAxis::Y), s.port);
   ASSERT_EQ(s.h.collect(2).size(), 2u);
   EXPECT_EQ(s.h.frames()[1].skeleton_count, 2);
+}
+
+// Issue 11, the hub's path: the tracker's context has an event loop, so both sockets and
+// the connect / model timers are served on the loop's thread (which drains the ring after
+// every dispatch, as the hub does) while the tracker thread parks; a stop ends it at once.
+TEST(NatNetTracker, ServedFromAnEventLoopThreadItConnectsGetsTheModelAndStreams) {
+  People people(UpAxis::Y, 1);
+  FakeMotive motive({3, 1, 0, 0});
+  motive.set_model(*people.model);
+  auto tracker = make_tracker({{"command_port", motive.port()}});
+  auto* raw = static_cast<NatNetTracker*>(tracker.get());
+  const auto port = data_port(*tracker);
+
+  core::Waker waker;
+  core::EventLoop loop(waker);
+  core::SpscRing<core::Frame> ring(64);
+  core::TrackerStats stats;
+  std::vector<std::uint32_t> sequences;  // loop thread until it is joined
+  std::atomic<std::size_t> received{0};
+  loop.set_after_dispatch([&] {
+    for (; const core::Frame* f = ring.front(); ring.pop()) sequences.push_back(f->sequence), ++received;
+  });
+  std::atomic<bool> loop_stop{false};
+  std::jthread loop_thread([&] {
+    while (!loop_stop.load()) loop.run_once(core::kNoDeadline);
+    loop.close();
+  });
+  auto log = std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
+  std::jthread tracker_thread([&](std::stop_token st) {
+    core::TrackerContext ctx(1, st, ring, waker, stats, log);
+    ctx.set_event_loop(&loop, true);
+    raw->run(ctx);
+  });
+
+  ASSERT_TRUE(await([&] { return raw->info()["model_received"].get<bool>(); }));
+  EXPECT_EQ(loop.sources(), 1u);  // one source: the data and the command socket
+  EXPECT_GE(motive.connects(), 1);
+  for (int k = 0; k < 5; ++k) motive.send_frame(*people.frame(k, BoneCoordinates::Local, UpAxis::Y, 1), port);
+  ASSERT_TRUE(await([&] { return received.load() == 5; }));
+
+  const auto t0 = std::chrono::steady_clock::now();
+  tracker_thread.request_stop();
+  tracker_thread.join();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 500ms);
+  EXPECT_EQ(loop.sources(), 0u);
+  loop_stop = true;
+  waker.notify();
+  loop_thread.join();
+  EXPECT_EQ(sequences, (std::vector<std::uint32_t>{1000, 1001, 1002, 1003, 1004}));
+  EXPECT_EQ(stats.frames.load(), 5u);
+  EXPECT_EQ(stats.malformed.load(), 0u);
+  EXPECT_TRUE(stats.last_error.get().empty()) << stats.last_error.get();
+}
+
+// The command channel's timers, now run from the receive loop's wait(): connect retried
+// every second until the server answers, then the model requested and (unicast) a
+// keep-alive sent every second, and a new connect once the server has been silent for 2 s.
+// The server here answers only the second connect, and nothing after it.
+TEST(NatNetTracker, CommandTimersRetryConnectRequestTheModelKeepAliveAndReconnectAfterSilence) {
+  net::BindOptions b;
+  b.address = "127.0.0.1";
+  net::UdpSocket server = net::UdpSocket::bind_receiver(b);
+  ServerState state;
+  state.info.natnet_version = state.version = {3, 1, 0, 0};
+  state.info.app_version = {3, 1, 0, 0};
+  testing::TrackerHarness h(make_tracker({{"command_port", server.local_endpoint().port}}));
+  h.start();
+
+  using Clock = std::chrono::steady_clock;
+  std::vector<Clock::time_point> connects, model_requests, keep_alives;
+  Clock::time_point answered{};
+  std::vector<std::uint8_t> in(kMaxPacketSize), out(kMaxPacketSize);
+  const auto deadline = Clock::now() + 10s;
+  while (connects.size() < 3 && Clock::now() < deadline) {
+    const auto r = server.recv(in.data(), in.size(), 20ms);
+    if (r.status != net::RecvStatus::Ok) continue;
+    const auto at = Clock::now();
+    Header hd;
+    ASSERT_TRUE(read_header(in.data(), r.size, hd));
+    switch (static_cast<MessageId>(hd.id)) {
+      case MessageId::Connect:
+        connects.push_back(at);
+        if (connects.size() == 2) {
+          const auto n = respond(in.data(), r.size, state, 0, out.data(), out.size());
+          ASSERT_GT(n, 0u);
+          ASSERT_EQ(server.send_to(out.data(), n, r.from).status, net::SendStatus::Ok);
+          answered = at;
+        }
+        break;
+      case MessageId::RequestModelDef: model_requests.push_back(at); break;
+      case MessageId::KeepAlive: keep_alives.push_back(at); break;
+      default: break;
+    }
+  }
+  ASSERT_EQ(connects.size(), 3u);
+  EXPECT_GE(connects[1] - connects[0], 900ms);  // retried once a second, not spun
+  EXPECT_GE(connects[2] - answered, 1900ms);    // reconnects after 2 s of silence
+  EXPECT_LT(connects[2] - answered, 4s);
+  ASSERT_GE(model_requests.size(), 2u);          // never answered: asked again
+  EXPECT_GE(model_requests.front(), answered);   // only once the version is known
+  EXPECT_LT(model_requests.front() - answered, 500ms);
+  EXPECT_GE(model_requests[1] - model_requests[0], 900ms);
+  ASSERT_GE(keep_alives.size(), 2u);
+  EXPECT_GE(keep_alives.front(), answered);      // only once connected
+  EXPECT_GE(keep_alives[1] - keep_alives[0], 900ms);
+  EXPECT_TRUE(h.tracker().info()["connected"].get<bool>());
+  EXPECT_TRUE(h.stats().last_error.get().empty()) << h.stats().last_error.get();
 }
 
 // ---- Input that must not kill or poison the tracker (issue 10, finding 4) -----------------
