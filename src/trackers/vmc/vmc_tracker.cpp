@@ -18,7 +18,6 @@ namespace {
 // VMC bundles with every humanoid bone, fingers and blend shapes stay well below this.
 constexpr std::size_t kRecvBufferSize = 64 * 1024;
 constexpr std::size_t kRecvBatch = 4;  // datagrams per recvmmsg (unbundled senders send many small ones)
-constexpr auto kPollInterval = std::chrono::milliseconds(100);
 // An unbundled frame is closed when no datagram followed for this long.
 constexpr auto kSettle = std::chrono::milliseconds(5);
 // A sender silent this long gives its slot to a new one.
@@ -90,7 +89,7 @@ void VmcTracker::run(core::TrackerContext& ctx) {
     std::chrono::milliseconds wait() const {
       bool any_pending = false;
       for (const auto& s : self.senders_) any_pending |= s.pending;
-      return any_pending ? kSettle : kPollInterval;
+      return any_pending ? kSettle : net::kWaitForever;  // nothing to close: no wake-up
     }
     void on_idle() {
       for (auto& s : self.senders_)

@@ -9,8 +9,10 @@
 // source_time_ns = the last /VMC/Ext/T (s) when sent, Skeleton::source_id =
 // ip << 16 | port of the sender. VMC has no frame counter, so stats.gaps stays 0.
 //
-// The socket is bound at construction. Thread-safety: run() on the tracker thread,
-// info() from any thread.
+// Served by net::receive_loop (from the hub's network loop, or the tracker thread without
+// one), with a timer only while a frame is unfinished: an idle tracker costs no wake-up.
+// The socket is bound at construction. Thread-safety: run() on the tracker thread, its
+// handler on the thread serving the socket (one at a time), info() from any thread.
 #pragma once
 
 #include <array>

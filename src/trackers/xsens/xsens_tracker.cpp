@@ -18,7 +18,6 @@ namespace {
 // as such; also bounds what one datagram can put into the reassembler.
 constexpr std::size_t kRecvBufferSize = 16 * 1024;
 constexpr std::size_t kRecvBatch = 8;  // datagrams per recvmmsg: a few characters' samples
-constexpr auto kPollInterval = std::chrono::milliseconds(50);  // stop latency and expiry resolution
 // With pose_type auto, Euler poses are ignored for this long after a quaternion pose.
 constexpr std::int64_t kPreferQuaternionNs = 1'000'000'000;
 // A character that sent anything within this time is expected in every sample's frame.
@@ -69,7 +68,11 @@ Config parse_config(const core::Params& params) {
 }
 
 XsensTracker::XsensTracker(Config config)
-    : config_(std::move(config)), batch_(kRecvBufferSize, kRecvBatch), reassembler_(config_.reassembly_timeout_ns) {
+    : config_(std::move(config)),
+      batch_(kRecvBufferSize, kRecvBatch),
+      reassembler_(config_.reassembly_timeout_ns),
+      // Past the timeout (expire() drops samples strictly older), rounded up to the ms.
+      expiry_wait_((config_.reassembly_timeout_ns + 1'999'999) / 1'000'000) {
   // Errors name host, port, multicast_group or multicast_interface; a port in use is retried.
   socket_ = net::bind_tracker_socket(config_.bind);
   local_ = socket_.local_endpoint();
@@ -82,10 +85,17 @@ void XsensTracker::run(core::TrackerContext& ctx) {
   struct Handler {
     XsensTracker& self;
     core::TrackerContext& ctx;
+    // Asked after every batch and every timeout: the place where incomplete samples expire.
     std::chrono::milliseconds wait() {
       self.reassembler_.expire(core::now_ns());
       self.incomplete_.store(self.reassembler_.incomplete(), std::memory_order_relaxed);
-      return self.open_ ? kGroupWait : kPollInterval;
+      if (self.open_) return kGroupWait;
+      // Every incomplete sample still held is younger than the timeout, so all are expired
+      // by the time it has passed again (a sample that started before this call waits at
+      // most twice the timeout when nothing else arrives; while MVN streams, wait() runs
+      // after every batch and expiry is prompt).
+      if (self.reassembler_.pending() > 0) return self.expiry_wait_;
+      return net::kWaitForever;  // nothing to close or expire: no wake-up until a datagram
     }
     void on_idle() {
       if (self.open_) self.flush(ctx);

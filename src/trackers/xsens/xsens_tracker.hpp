@@ -16,12 +16,16 @@
 // Samples with a NaN, an out-of-range position or a non-unit orientation are malformed
 // (the decoders check every record), and so is any datagram whose decode path throws.
 //
-// The socket is bound at construction (a port in use is a ConfigError at creation; tests
-// bind port 0). Thread-safety: run() on the tracker thread, info() from any thread.
+// Served by net::receive_loop (from the hub's network loop, or the tracker thread without
+// one), with a timer only while a frame is open or a sample is incomplete: an idle tracker
+// costs no wake-up. The socket is bound at construction (a port in use is a ConfigError at
+// creation; tests bind port 0). Thread-safety: run() on the tracker thread, its handler on
+// the thread serving the socket (one at a time), info() from any thread.
 #pragma once
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <vector>
 
 #include "core/sequence.hpp"
@@ -66,6 +70,7 @@ class XsensTracker : public core::Tracker {
   net::Endpoint local_;
   net::DatagramBatch batch_;  // receive buffers, allocated here
   Reassembler reassembler_;
+  std::chrono::milliseconds expiry_wait_;  // reassembly timeout + 1 ms, rounded up
   BodyPose pose_;  // decode target, reused
   int runs_ = 0;
 
@@ -74,16 +79,16 @@ class XsensTracker : public core::Tracker {
     std::atomic<std::uint64_t> samples{0};
     std::atomic<std::uint32_t> last_sample{0};
     std::atomic<bool> has_scale{false};
-    core::SequenceGaps sequence;  // gap counting (tracker thread)
+    core::SequenceGaps sequence;  // gap counting (receive-loop thread)
     std::int64_t last_quaternion_ns = -1;
     std::int64_t last_message_ns = -1;  // any message type
-    Reference reference;  // tracker thread only
+    Reference reference;  // receive-loop thread only
     char name[64] = {};
     core::SharedText name_text;  // written when the name changes (rare)
   };
   std::array<Character, 256> characters_;
 
-  // The sample being grouped (tracker thread only).
+  // The sample being grouped (receive-loop thread only).
   bool open_ = false;
   core::Frame* frame_ = nullptr;  // nullptr while open_: hub behind, frame dropped
   std::uint32_t key_sample_ = 0;
