@@ -30,26 +30,33 @@ EventLoop::EventLoop(Waker& waker) : waker_(waker), epoll_fd_(::epoll_create1(EP
 EventLoop::~EventLoop() { ::close(epoll_fd_); }
 
 int EventLoop::attach(Source& source, std::span<const int> fds) {
-  auto entry = std::make_unique<Entry>();
+  auto owned = std::make_unique<Entry>();
+  Entry* entry = owned.get();
   entry->source = &source;
   std::lock_guard lock(mutex_);
   if (closed_) return ESHUTDOWN;
+  // Queued before the descriptors are registered: an event for one of them makes the loop
+  // apply pending attaches (waiting for this lock) before it dispatches the event.
+  pending_attach_.push_back(std::move(owned));
+  pending_.store(true, std::memory_order_release);
   for (const int fd : fds) {
-    auto reg = std::make_unique<Registration>(Registration{entry.get(), fd});
+    auto reg = std::make_unique<Registration>(Registration{entry, fd});
     epoll_event ev{};
     ev.events = EPOLLIN;
     ev.data.ptr = reg.get();
-    // Registered here, so a bad descriptor is the caller's error at once; events for it
-    // before the loop applies the attach are still dispatched correctly (the entry lives).
     if (::epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, fd, &ev) != 0) {
       const int err = errno;
-      for (auto& r : entry->regs) ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, r->fd, nullptr);
+      // The loop may already hold events of the descriptors registered so far: the entry
+      // goes to it dead, and it frees the entry after its pass.
+      for (auto& r : entry->regs) {
+        ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, r->fd, nullptr);
+        r->live = false;
+      }
+      entry->dead = true;
       return err;
     }
     entry->regs.push_back(std::move(reg));
   }
-  pending_attach_.push_back(std::move(entry));
-  pending_.store(true, std::memory_order_release);
   source_count_.fetch_add(1, std::memory_order_relaxed);
   waker_.notify();
   return 0;
@@ -72,12 +79,12 @@ void EventLoop::detach(Source& source) {
 
 void EventLoop::remove(Source& source) {
   for (auto& pending : pending_attach_)  // attached, never applied
-    if (pending->source == &source) entries_.push_back(std::move(pending));
+    if (pending->source == &source && !pending->dead) entries_.push_back(std::move(pending));
   std::erase(pending_attach_, nullptr);
   for (auto it = entries_.begin(); it != entries_.end(); ++it) {
     if ((*it)->source != &source) continue;
     for (auto& r : (*it)->regs) {
-      ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, r->fd, nullptr);
+      if (r->watched) ::epoll_ctl(epoll_fd_, EPOLL_CTL_DEL, r->fd, nullptr);
       r->live = false;
     }
     graveyard_.push_back(std::move(*it));
@@ -91,11 +98,14 @@ void EventLoop::watch(Source& source, int fd, bool on) {
   for (auto& e : entries_) {
     if (e->source != &source) continue;
     for (auto& r : e->regs) {
-      if (r->fd != fd) continue;
+      if (r->fd != fd || r->watched == on) continue;
+      // Removed, not just given no events: epoll reports a pending socket error (EPOLLERR)
+      // whatever the event mask says.
       epoll_event ev{};
-      ev.events = on ? EPOLLIN : 0;
+      ev.events = EPOLLIN;
       ev.data.ptr = r.get();
-      ::epoll_ctl(epoll_fd_, EPOLL_CTL_MOD, fd, &ev);
+      ::epoll_ctl(epoll_fd_, on ? EPOLL_CTL_ADD : EPOLL_CTL_DEL, fd, on ? &ev : nullptr);
+      r->watched = on;
     }
   }
 }
@@ -104,6 +114,10 @@ void EventLoop::apply_pending() {
   {
     std::lock_guard lock(mutex_);
     for (auto& e : pending_attach_) {
+      if (e->dead) {
+        graveyard_.push_back(std::move(e));
+        continue;
+      }
       e->deadline = e->source->deadline();
       entries_.push_back(std::move(e));
     }
@@ -174,7 +188,8 @@ void EventLoop::close() {
     std::lock_guard lock(mutex_);
     for (Source* s : pending_detach_) remove(*s);
     pending_detach_.clear();
-    for (auto& e : pending_attach_) entries_.push_back(std::move(e));
+    for (auto& e : pending_attach_)
+      if (!e->dead) entries_.push_back(std::move(e));
     pending_attach_.clear();
     ++detach_generation_;
     closed_ = true;

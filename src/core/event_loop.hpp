@@ -83,10 +83,12 @@ class EventLoop {
   struct Registration {
     Entry* entry;
     int fd;
-    bool live = true;  // false once detached: a stale event of this pass is skipped
+    bool live = true;     // false once detached: a stale event of this pass is skipped
+    bool watched = true;  // in the epoll set (watch())
   };
   struct Entry {
     Source* source;
+    bool dead = false;  // its attach failed: freed by the loop without serving it
     std::int64_t deadline = kNoDeadline;
     std::vector<std::unique_ptr<Registration>> regs;
   };

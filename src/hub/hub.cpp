@@ -6,6 +6,8 @@
 #include <condition_variable>
 #include <future>
 
+#include <pthread.h>
+
 #include "core/bone_agreement.hpp"
 #include "core/posture.hpp"
 #include "core/spsc_ring.hpp"
@@ -18,6 +20,9 @@ using core::ConfigError;
 using core::TrackerState;
 
 namespace {
+
+// Names the calling thread for top -H, perf and /proc (at most 15 characters).
+void name_thread(const std::string& name) { ::pthread_setname_np(::pthread_self(), name.substr(0, 15).c_str()); }
 
 constexpr std::int64_t kMaxIdleWaitNs = 250'000'000;   // housekeeping (rates) while idle
 constexpr std::int64_t kRateWindowNs = 1'000'000'000;  // frame-rate averaging window
@@ -121,9 +126,13 @@ void Hub::start() {
   std::lock_guard lock(control_mutex_);
   if (running_) return;
   started_ns_ = rate_window_start_ns_ = core::now_ns();
-  hub_thread_ = std::jthread([this](std::stop_token st) { hub_loop(st); });
+  hub_thread_ = std::jthread([this](std::stop_token st) {
+    name_thread("mh-hub");
+    hub_loop(st);
+  });
   if (options_.network_thread == NetworkThread::Io)
     io_thread_ = std::jthread([this](std::stop_token st) {
+      name_thread("mh-io");
       net_loop_.claim_thread();
       while (!st.stop_requested()) net_loop_.run_once(core::kNoDeadline);
       net_loop_.close();
@@ -486,6 +495,7 @@ void Hub::start_slot(TrackerSlot& slot, std::unique_ptr<core::Tracker> instance,
 }
 
 void Hub::run_slot(TrackerSlot& s, std::stop_token st, std::string error, std::string key) {
+  name_thread("mh-t" + std::to_string(s.config.id) + "-" + s.config.type);
   const RetryPolicy& policy = options_.retry;
   core::TrackerStats& stats = s.stats;
   double backoff_s = policy.initial_s;
@@ -659,12 +669,16 @@ void Hub::hub_loop(std::stop_token st) {
   // serves the next socket: one wake-up per burst, and no skeleton waits for the others.
   if (serves_network) {
     net_loop_.claim_thread();
-    net_loop_.set_after_dispatch([this] { drain_rings(); });
+    net_loop_.set_after_dispatch([this] { drained_in_loop_ |= drain_rings(); });
   }
   while (!st.stop_requested()) {
     if (commands_pending_.load(std::memory_order_acquire)) run_commands();
 
-    const bool busy = drain_rings();
+    // Frames the network loop already processed count for the processors (a fusion group
+    // answers in the same pass) but need no second look at the rings.
+    const bool more = drain_rings();
+    const bool busy = more || drained_in_loop_;
+    drained_in_loop_ = false;
 
     std::int64_t now = core::now_ns();
     std::int64_t next = now + kMaxIdleWaitNs;
@@ -691,7 +705,7 @@ void Hub::hub_loop(std::stop_token st) {
     }
 
     // Sleeps in the network loop (sockets, source timers and the waker) or on the waker.
-    if (serves_network) net_loop_.run_once(busy ? now : next);
+    if (serves_network) net_loop_.run_once(more ? now : next);
     else if (!busy) waker_.wait_for(std::chrono::nanoseconds(std::max<std::int64_t>(next - now, 0)));
   }
   if (serves_network) net_loop_.close();

@@ -205,6 +205,7 @@ class Hub {
   core::Waker io_waker_;
   core::EventLoop net_loop_;
   std::jthread io_thread_;
+  bool drained_in_loop_ = false;  // hub thread: the network loop's dispatches processed frames
   bool outputs_dirty_ = false;  // hub thread: frames went out since the last flush
   std::array<std::int64_t, 64> unflushed_receive_ns_{};  // their receive times, for latency_
   std::size_t unflushed_ = 0;

@@ -137,17 +137,19 @@ DatagramSource::DatagramSource(core::TrackerContext& ctx, std::span<UdpSocket* c
     : ctx_(ctx), batch_(batch) {
   for (UdpSocket* s : sockets) {
     if (socket_count_ == kMaxLoopSockets) throw std::logic_error("receive_loop: too many sockets");
-    sockets_[socket_count_] = s;
-    fds_[socket_count_++] = s->fd();
+    sockets_[socket_count_].socket = s;
+    sockets_[socket_count_].fd = fds_[socket_count_] = s->fd();
+    ++socket_count_;
   }
 }
 
 std::int64_t DatagramSource::deadline() const { return std::min(handler_deadline_, unmute_at_); }
 
-void DatagramSource::schedule(std::int64_t now_ns) {
-  const std::chrono::milliseconds w = handler_wait();
-  if (w == kWaitForever) handler_deadline_ = core::kNoDeadline;
-  else handler_deadline_ = now_ns + std::chrono::duration_cast<std::chrono::nanoseconds>(w).count();
+void DatagramSource::schedule(std::int64_t now_ns, std::chrono::milliseconds wait) {
+  // Saturating: a wait of years is no wait at all, not a deadline in the past.
+  constexpr std::int64_t kMaxWaitMs = std::int64_t{1} << 40;  // ~35 years
+  if (wait == kWaitForever || wait.count() >= kMaxWaitMs) handler_deadline_ = core::kNoDeadline;
+  else handler_deadline_ = now_ns + std::max<std::int64_t>(wait.count(), 0) * 1'000'000;
 }
 
 void DatagramSource::fail(int error, std::string what) {
@@ -157,45 +159,49 @@ void DatagramSource::fail(int error, std::string what) {
     failed_.store(error ? error : -1, std::memory_order_release);
   }
   park_cv_.notify_all();
+  // Out of the epoll set: an unread socket error would otherwise be reported every pass
+  // until the tracker thread detaches.
   for (std::size_t i = 0; i < socket_count_; ++i) loop_->watch(*this, fds_[i], false);
   handler_deadline_ = unmute_at_ = core::kNoDeadline;
 }
 
-void DatagramSource::mute(int fd, std::int64_t now_ns) {
-  loop_->watch(*this, fd, false);
-  muted_fd_ = fd;
-  unmute_at_ = now_ns + kErrorPauseNs;
-}
-
 void DatagramSource::on_readable(int fd, std::int64_t now_ns) {
   if (failed_.load(std::memory_order_relaxed)) return;
-  UdpSocket* socket = nullptr;
+  Socket* sock = nullptr;
   for (std::size_t i = 0; i < socket_count_; ++i)
-    if (fds_[i] == fd) socket = sockets_[i];
-  if (!socket) return;
+    if (sockets_[i].fd == fd) sock = &sockets_[i];
+  if (!sock) return;
   try {
-    RecvStatus st = batch_.receive(*socket, std::chrono::milliseconds(0));
-    while (st == RecvStatus::Error && peer_error(batch_.error())) st = batch_.receive(*socket, std::chrono::milliseconds(0));
+    RecvStatus st = batch_.receive(*sock->socket, std::chrono::milliseconds(0));
+    while (st == RecvStatus::Error && peer_error(batch_.error()))
+      st = batch_.receive(*sock->socket, std::chrono::milliseconds(0));
     if (st == RecvStatus::Error) {
       handler_error();
       report_receive_error(ctx_, batch_.error());
-      if (++errors_in_a_row_ >= kMaxConsecutiveReceiveErrors) {
+      if (++sock->errors_in_a_row >= kMaxConsecutiveReceiveErrors) {
         fail(batch_.error(), {});
         return;
       }
-      mute(fd, now_ns);  // a persistent socket error must not spin the loop
-      schedule(now_ns);
+      // A persistent socket error must not spin the loop: this socket pauses, the others run.
+      loop_->watch(*this, fd, false);
+      sock->unmute_at = now_ns + kErrorPauseNs;
+      unmute_at_ = std::min(unmute_at_, sock->unmute_at);
+      schedule(now_ns, handler_wait());
       return;
     }
-    errors_in_a_row_ = 0;
+    sock->errors_in_a_row = 0;
     if (st == RecvStatus::Timeout) return;  // readable, but another reader or a bad checksum took it
     for (const Datagram& d : batch_) {
       if (d.truncated) report_oversized(ctx_, d);
       else handler_datagram(d);
     }
+    std::chrono::milliseconds wait = handler_wait();
     // Nothing more queued and nothing worth waiting for: the frame is complete now.
-    if (batch_.drained() && handler_wait().count() == 0) handler_idle();
-    schedule(now_ns);
+    if (batch_.drained() && wait.count() == 0) {
+      handler_idle();
+      wait = handler_wait();
+    }
+    schedule(now_ns, wait);
     // A full batch leaves more queued: the loop reports the socket again at once, before a
     // zero wait's deadline (1 ms later) would end the frame.
     if (handler_deadline_ <= now_ns) handler_deadline_ = now_ns + 1'000'000;
@@ -209,11 +215,18 @@ void DatagramSource::on_deadline(std::int64_t now_ns) {
   try {
     if (unmute_at_ <= now_ns) {
       unmute_at_ = core::kNoDeadline;
-      loop_->watch(*this, muted_fd_, true);
+      for (std::size_t i = 0; i < socket_count_; ++i) {
+        Socket& sock = sockets_[i];
+        if (sock.unmute_at <= now_ns) {
+          sock.unmute_at = core::kNoDeadline;
+          loop_->watch(*this, sock.fd, true);
+        }
+        unmute_at_ = std::min(unmute_at_, sock.unmute_at);
+      }
     }
     if (handler_deadline_ <= now_ns) {
       handler_idle();
-      schedule(now_ns);
+      schedule(now_ns, handler_wait());
       // A handler that still wants zero wait is asked again in a millisecond, not spun.
       if (handler_deadline_ <= now_ns) handler_deadline_ = now_ns + 1'000'000;
     }
@@ -224,7 +237,7 @@ void DatagramSource::on_deadline(std::int64_t now_ns) {
 
 void DatagramSource::serve() {
   const std::span<const int> fds(fds_, socket_count_);
-  schedule(core::now_ns());  // the handler's first wait
+  schedule(core::now_ns(), handler_wait());  // the handler's first wait
   if (core::EventLoop* hub_loop = ctx_.event_loop()) {
     loop_ = hub_loop;
     ctx_.set_publish_quietly(true);

@@ -150,20 +150,24 @@ class DatagramSource : public core::EventLoop::Source {
   virtual void handler_error() = 0;
 
  private:
-  void schedule(std::int64_t now_ns);  // the handler's next deadline from its wait()
+  void schedule(std::int64_t now_ns, std::chrono::milliseconds wait);  // the handler's next deadline
   void fail(int error, std::string what);
-  void mute(int fd, std::int64_t now_ns);
 
   core::TrackerContext& ctx_;
-  UdpSocket* sockets_[kMaxLoopSockets] = {};
+  // Per socket: a socket error mutes it for a moment (until unmute_at_); errors in a row.
+  struct Socket {
+    UdpSocket* socket = nullptr;
+    int fd = -1;
+    std::int64_t unmute_at = core::kNoDeadline;
+    int errors_in_a_row = 0;
+  };
+  Socket sockets_[kMaxLoopSockets];
   int fds_[kMaxLoopSockets] = {};
   std::size_t socket_count_ = 0;
   DatagramBatch& batch_;
   core::EventLoop* loop_ = nullptr;
   std::int64_t handler_deadline_ = core::kNoDeadline;
-  std::int64_t unmute_at_ = core::kNoDeadline;
-  int muted_fd_ = -1;
-  int errors_in_a_row_ = 0;
+  std::int64_t unmute_at_ = core::kNoDeadline;  // the earliest of the sockets'
   // Failure, set on the loop's thread, seen by the parked tracker thread.
   std::atomic<int> failed_{0};
   std::string failure_;

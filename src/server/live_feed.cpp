@@ -28,15 +28,17 @@ void LiveFeed::on_frame(const core::Frame& frame) {
     trackers_dropped_.fetch_add(1, std::memory_order_relaxed);
     return;
   }
-  core::Frame& dst = slot->buffer.write_buffer();
-  // Copy only the skeletons in use: a full Frame is ~11 KB, a typical one a tenth of it.
-  dst.tracker_id = frame.tracker_id;
-  dst.sequence = frame.sequence;
-  dst.source_time_ns = frame.source_time_ns;
-  dst.receive_time_ns = frame.receive_time_ns;
-  dst.skeleton_count = frame.skeleton_count;
-  for (std::size_t i = 0; i < frame.skeleton_count; ++i) dst.skeletons[i] = frame.skeletons[i];
-  slot->buffer.publish();
+  if (watched_.load(std::memory_order_relaxed)) {
+      core::Frame& dst = slot->buffer.write_buffer();
+    // Copy only the skeletons in use: a full Frame is ~11 KB, a typical one a tenth of it.
+    dst.tracker_id = frame.tracker_id;
+    dst.sequence = frame.sequence;
+    dst.source_time_ns = frame.source_time_ns;
+    dst.receive_time_ns = frame.receive_time_ns;
+    dst.skeleton_count = frame.skeleton_count;
+    for (std::size_t i = 0; i < frame.skeleton_count; ++i) dst.skeletons[i] = frame.skeletons[i];
+    slot->buffer.publish();
+  }
 
   const float lat = static_cast<float>(core::now_ns() - frame.receive_time_ns) * 1e-3f;
   const float prev = slot->latency_us.load(std::memory_order_relaxed);
@@ -51,6 +53,7 @@ void LiveFeed::on_event(const core::HubEvent& e) {
       slots_[s - 1].tracker.store(-1, std::memory_order_release);
     }
   }
+  if (!watched_.load(std::memory_order_relaxed)) return;  // no reader: nothing to keep
   if (auto* slot = events_.try_reserve()) {
     *slot = e;
     events_.commit();

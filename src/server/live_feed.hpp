@@ -33,6 +33,12 @@ class LiveFeed final : public core::Output {
   void on_event(const core::HubEvent& e) override;
   nlohmann::json status() const override;
 
+  // Whether a WebSocket client reads the feed (the server sets it; true until then).
+  // Unwatched, the hub thread keeps only the per-tracker latency: no frame copies and no
+  // events queued, so the live feed costs nothing when no one watches.
+  void set_watched(bool watched) { watched_.store(watched, std::memory_order_relaxed); }
+  bool watched() const { return watched_.load(std::memory_order_relaxed); }
+
   // Reader: calls f(const core::Frame&) with the newest frame of every tracker whose last
   // frame arrived less than `max_age_ns` before `now_ns`.
   template <typename F>
@@ -67,6 +73,7 @@ class LiveFeed final : public core::Output {
   std::array<std::atomic<std::uint8_t>, core::kMaxTrackerId + 1> slot_of_{};
   core::SpscRing<core::HubEvent> events_;
   std::atomic<std::uint64_t> frames_{0}, events_dropped_{0}, trackers_dropped_{0};
+  std::atomic<bool> watched_{true};
 };
 
 }  // namespace mh::server

@@ -455,6 +455,7 @@ struct Server::Impl {
       std::lock_guard lock(sessions_mutex);
       sessions.push_back(s);
     }
+    net::post(strand, [this] { wake_feed(); });
     json hello = {{"type", "hello"}, {"status", api->status()}, {"feed", {{"rate", s->rate_hz.load()}, {"max_rate", options.max_feed_rate_hz}}}};
     if (logs) {
       json lines = json::array();
@@ -480,10 +481,34 @@ struct Server::Impl {
 
   std::int64_t feed_period_ns() const { return static_cast<std::int64_t>(1e9 / std::max(1.0, options.max_feed_rate_hz)); }
 
+  // The feed and status timers run only while a WebSocket client is connected: with
+  // none, the server costs no wake-ups and the live feed no copies (LiveFeed::watched).
+  // Strand only.
+  bool feed_running = false, status_running = false;
+
+  void wake_feed() {
+    feed->set_watched(true);
+    if (!feed_running) {
+      feed_running = true;
+      schedule_feed();
+    }
+    if (!status_running) {
+      status_running = true;
+      schedule_status();
+    }
+  }
+
   void schedule_feed() {
     feed_timer.expires_after(std::chrono::nanoseconds(feed_period_ns()));
     feed_timer.async_wait([this](beast::error_code ec) {
       if (ec) return;
+      if (live_sessions().empty()) {
+        feed->set_watched(false);
+        core::HubEvent e;
+        while (feed->pop_event(e)) {}  // for no one; a new client starts from its hello
+        feed_running = false;
+        return;
+      }
       feed_tick();
       schedule_feed();
     });
@@ -543,7 +568,11 @@ struct Server::Impl {
     status_timer.async_wait([this](beast::error_code ec) {
       if (ec) return;
       auto all = live_sessions();
-      if (!all.empty()) {
+      if (all.empty()) {
+        status_running = false;
+        return;
+      }
+      {
         auto msg = std::make_shared<const std::string>(
             json{{"type", "status"}, {"status", api->status()}}.dump(-1, ' ', false, json::error_handler_t::replace));
         for (auto& s : all) s->send(msg, MsgKind::Status);
@@ -684,9 +713,9 @@ void Server::start() {
 
   d.started = true;
   d.accept();
+  // The feed's timers start with the first WebSocket client (wake_feed).
   net::post(d.strand, [&d] {
-    d.schedule_feed();
-    d.schedule_status();
+    if (d.live_sessions().empty()) d.feed->set_watched(false);
   });
   for (int i = 0; i < std::max(1, d.options.threads); ++i) d.threads.emplace_back([&d] { d.ioc.run(); });
   spdlog::info("control server on {}{}", url(), d.web_root.empty() ? " (API only: web UI not built)" : "");

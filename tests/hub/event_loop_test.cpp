@@ -143,6 +143,13 @@ TEST(EventLoop, BadDescriptorIsRefusedAndAClosedLoopRefusesAttach) {
   const int bad = -1;
   EXPECT_EQ(loop.attach(a, {&bad, 1}), EBADF);
   EXPECT_EQ(loop.sources(), 0u);
+  // A good descriptor before the bad one is not served either, readable or not.
+  const int fds[2] = {a.fd, bad};
+  a.signal();
+  EXPECT_EQ(loop.attach(a, fds), EBADF);
+  loop.run_once(now_ns() + 10'000'000);
+  EXPECT_EQ(a.readable.load(), 0);
+  EXPECT_EQ(loop.sources(), 0u);
   loop.close();
   EXPECT_EQ(loop.attach(a, {&a.fd, 1}), ESHUTDOWN);
   loop.detach(a);  // unknown and closed: returns at once

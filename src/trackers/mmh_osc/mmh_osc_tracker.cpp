@@ -20,7 +20,6 @@ namespace {
 constexpr std::size_t kRecvBufferSize = 2048;
 // Datagrams taken per recvmmsg: a sender frame of up to 16 bodies in one syscall.
 constexpr std::size_t kRecvBatch = 16;
-constexpr auto kPollInterval = std::chrono::milliseconds(100);  // stop-token latency bound
 }  // namespace
 
 std::vector<ParamSpec> param_specs() {
@@ -75,8 +74,10 @@ void MmhOscTracker::run(core::TrackerContext& ctx) {
     MmhOscTracker& self;
     core::TrackerContext& ctx;
     mmh::Decoded decoded;
-    // While a frame is open, only take what is already queued; once empty, publish.
-    std::chrono::milliseconds wait() const { return self.open_ ? std::chrono::milliseconds(0) : kPollInterval; }
+    // A frame is what one receive took of a sender frame: it is published as soon as the
+    // socket is empty (no syscall: the batch tells), never held for datagrams not yet
+    // received. Idle, no timer at all.
+    std::chrono::milliseconds wait() const { return self.open_ ? std::chrono::milliseconds(0) : net::kWaitForever; }
     void on_idle() {
       if (self.open_) self.flush(ctx);
     }

@@ -4,10 +4,14 @@
 
 #include <gtest/gtest.h>
 
+#include <spdlog/sinks/null_sink.h>
+
 #include <cstring>
 #include <random>
 
+#include "core/event_loop.hpp"
 #include "core/registry.hpp"
+#include "core/spsc_ring.hpp"
 #include "net/mmh_test_util.hpp"
 #include "outputs/mmh_osc/mmh_osc_output.hpp"
 #include "support/tracker_harness.hpp"
@@ -83,6 +87,54 @@ TEST(MmhOscTracker, GroupsBackToBackDatagramsOfOneSenderFrame) {
   EXPECT_EQ(h.stats().gaps.load(), 2u);
   EXPECT_EQ(h.stats().malformed.load(), 0u);
   EXPECT_GT(frames[0].receive_time_ns, 0);
+}
+
+// Issue 11: 100 idle trackers cost 1,000 poll wake-ups a second. Served from an event loop
+// (the hub's path), an idle mmh-osc tracker has no timer: the loop sleeps until a datagram.
+TEST(MmhOscTracker, IdleTrackerOnAnEventLoopCausesNoWakeUps) {
+  auto tracker = make_tracker({});
+  Sender tx(port_of(*tracker));
+  core::Waker waker;
+  core::EventLoop loop(waker);
+  core::SpscRing<core::Frame> ring(16);
+  core::TrackerStats stats;
+  std::atomic<std::size_t> received{0};
+  loop.set_after_dispatch([&] {
+    for (; ring.front(); ring.pop()) ++received;
+  });
+  std::atomic<bool> loop_stop{false};
+  std::jthread loop_thread([&] {
+    while (!loop_stop.load()) loop.run_once(core::kNoDeadline);
+    loop.close();
+  });
+  auto log = std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
+  std::jthread tracker_thread([&](std::stop_token st) {
+    core::TrackerContext ctx(1, st, ring, waker, stats, log);
+    ctx.set_event_loop(&loop, true);
+    tracker->run(ctx);
+  });
+  // Datagrams until one comes through (the source is attached and served from the loop),
+  // then every one sent is in: nothing is left to wake the loop.
+  std::size_t sent = 0;
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (received.load() == 0 && std::chrono::steady_clock::now() < deadline) {
+    tx.send(1001, static_cast<std::int32_t>(sent++));
+    std::this_thread::sleep_for(5ms);
+  }
+  while (received.load() < sent && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
+  ASSERT_EQ(received.load(), sent);
+  const std::uint64_t before = loop.wakeups();
+  std::this_thread::sleep_for(300ms);  // the old receive loop woke every 100 ms here
+  EXPECT_EQ(loop.wakeups(), before);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  tracker_thread.request_stop();
+  tracker_thread.join();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 200ms);
+  loop_stop = true;
+  waker.notify();
+  loop_thread.join();
+  EXPECT_EQ(stats.malformed.load(), 0u);
 }
 
 TEST(MmhOscTracker, SendingTrackersAreSeparateFramesAndGapsAreCountedPerSender) {
