@@ -1,1 +1,2 @@
 mh_add_test(mh_tracker_mmh_osc_test SOURCES mmh_osc_tracker_test.cpp LIBS mh_tracker_mmh_osc mh_output_mmh_osc)
+mh_add_test(mh_tracker_mmh_osc_hub_test SOURCES mmh_osc_hub_test.cpp LIBS mh_tracker_mmh_osc mh_hub)
