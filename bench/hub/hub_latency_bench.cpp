@@ -58,7 +58,7 @@
 // report its CPU over --seconds (schedstat) and the SIGTERM-to-exit time.
 //
 // Before/after in one invocation: `--hub PATH` (repeatable) measures each binary in turn
-// after the same relay, and `--runs N` repeats the whole sequence, printing each run and
+// after the same relay (`--hub io:PATH`: PATH with [hub] network_thread = "io"), and `--runs N` repeats the whole sequence, printing each run and
 // then the median over runs of every figure and of the per-run ratios and differences.
 // The output is markdown; the command line and the load average are printed with it.
 //
@@ -717,9 +717,16 @@ void wait_for_log(testing::HubProcess& hub, const std::string& needle, std::chro
   throw std::runtime_error("hub did not log '" + needle + "':\n" + hub.log());
 }
 
+// A --hub given as "io:PATH" is PATH run with [hub] network_thread = "io" (the network
+// loop on one I/O thread instead of the hub thread), so both can be measured in one run.
+constexpr std::string_view kIoPrefix = "io:";
+bool io_variant(const std::string& hub) { return hub.rfind(kIoPrefix, 0) == 0; }
+std::string hub_binary(const std::string& hub) { return io_variant(hub) ? hub.substr(kIoPrefix.size()) : hub; }
+
 std::string hub_config(int trackers, const std::vector<std::uint16_t>& ports, std::uint16_t rx_port, const Variant& v,
-                       const std::filesystem::path& dir) {
-  std::string cfg = "[[output]]\ntype = \"mmh-osc\"\nhost = \"127.0.0.1\"\nport = " + std::to_string(rx_port) +
+                       const std::filesystem::path& dir, bool io = false) {
+  std::string cfg = io ? "[hub]\nnetwork_thread = \"io\"\n" : "";
+  cfg += "[[output]]\ntype = \"mmh-osc\"\nhost = \"127.0.0.1\"\nport = " + std::to_string(rx_port) +
                     "\nquaternion_layout = \"xyzw\"\n";
   if (v.recorder)
     cfg += "[[output]]\ntype = \"recorder\"\nfolder = \"" + (dir / "takes").string() +
@@ -737,11 +744,11 @@ std::string hub_config(int trackers, const std::vector<std::uint16_t>& ports, st
 Result measure_hub(const Options& o, const std::string& binary, const Variant& v, int rx_fd, std::uint16_t rx_port) {
   const auto ports = free_udp_ports(o.trackers);
   testing::TempDir dir("mh_bench");
-  const auto config = dir.write("bench.toml", hub_config(o.trackers, ports, rx_port, v, dir.path()));
+  const auto config = dir.write("bench.toml", hub_config(o.trackers, ports, rx_port, v, dir.path(), io_variant(binary)));
   const auto status_path = dir.path() / "status.json";
   const std::uint16_t http_port = v.ws ? free_tcp_port() : 0;
   const std::string http = v.ws ? "127.0.0.1:" + std::to_string(http_port) : "off";
-  testing::HubProcess hub(binary, {"run", config.string(), "--quiet", "--http", http, "--log-level", "warn", "--status-json", status_path.string()},
+  testing::HubProcess hub(hub_binary(binary), {"run", config.string(), "--quiet", "--http", http, "--log-level", "warn", "--status-json", status_path.string()},
                           dir.path() / "hub.log");
   // Wait for the hub to listen (a short probe run), then let skeletons time out.
   for (int attempt = 0;; ++attempt) {
@@ -973,8 +980,9 @@ int run_idle(const Options& o) {
       const auto ports = free_udp_ports(o.idle_trackers + 1);
       testing::TempDir dir("mh_bench_idle");
       const auto config = dir.write(
-          "idle.toml", hub_config(o.idle_trackers, std::vector<std::uint16_t>(ports.begin() + 1, ports.end()), ports[0], Variant{}, dir.path()));
-      testing::HubProcess hub(o.hubs[h], {"run", config.string(), "--quiet", "--http", "off"}, dir.path() / "hub.log");
+          "idle.toml", hub_config(o.idle_trackers, std::vector<std::uint16_t>(ports.begin() + 1, ports.end()), ports[0],
+                                  Variant{}, dir.path(), io_variant(o.hubs[h])));
+      testing::HubProcess hub(hub_binary(o.hubs[h]), {"run", config.string(), "--quiet", "--http", "off"}, dir.path() / "hub.log");
       try {
         wait_for_log(hub, "] running ", std::chrono::seconds(30));
       } catch (const std::exception& e) {
@@ -1013,7 +1021,7 @@ int run_idle(const Options& o) {
 
 const char* kUsage =
     "usage: bench_hub_latency [--shape 1-5] [--seconds N] [--trackers N] [--skeletons N] [--rate HZ] [--malformed N]\n"
-    "                         [--runs N] [--hub PATH]... [--fusion] [--recorder] [--ws-client] [--ws-rate HZ]\n"
+    "                         [--runs N] [--hub [io:]PATH]... [--fusion] [--recorder] [--ws-client] [--ws-rate HZ]\n"
     "                         [--batch-relay] [--spread] [--idle-trackers N]\n";
 
 }  // namespace

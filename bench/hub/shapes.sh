@@ -56,6 +56,7 @@ echo
 # shellcheck disable=SC2086
 "$bench" --idle-trackers 100 --runs "$runs" --seconds "$seconds" $hubs
 for h in "$@"; do
+  case $h in io:*) continue ;; esac  # stop_bench.py runs a binary as it is
   echo
   echo "## SIGTERM with 100 idle trackers: $h"
   echo
