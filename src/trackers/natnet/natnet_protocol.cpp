@@ -1,9 +1,12 @@
 #include "trackers/natnet/natnet_protocol.hpp"
 
+#include <bit>
 #include <cmath>
 #include <cstring>
+#include <span>
 
 #include "core/sanitize.hpp"
+#include "net/byte_reader.hpp"
 
 namespace mh::trackers::natnet {
 
@@ -28,9 +31,8 @@ std::string_view describe(Error e) {
 
 bool read_header(const std::uint8_t* data, std::size_t size, Header& out) {
   if (size < kHeaderSize) return false;
-  out.id = static_cast<std::uint16_t>(data[0] | (data[1] << 8));
-  out.body_size = static_cast<std::uint16_t>(data[2] | (data[3] << 8));
-  return true;
+  net::ByteReader r(data, kHeaderSize);
+  return r.le(out.id) && r.le(out.body_size);
 }
 
 void set_name(Name& n, std::string_view s) {
@@ -47,89 +49,53 @@ const SkeletonDescription* ModelDef::find_skeleton(std::int32_t id) const {
 
 namespace {
 
-// A cursor over one message body. The first failure sticks: later reads fail too, so a
-// decoder can read a run of fields and check once.
+// A cursor over one message body: net::ByteReader plus why and where the first failure
+// happened, and the value checks. The first failure sticks (every ByteReader failure passes
+// through ok(), so the reader has failed exactly when err_ is set): later reads fail too,
+// so a decoder can read a run of fields and check once.
 class Reader {
  public:
-  Reader(const std::uint8_t* p, std::size_t n) : p_(p), n_(n) {}
+  Reader(const std::uint8_t* p, std::size_t n) : r_(p, n) {}
 
   bool failed() const { return err_ != Error::None; }
-  std::size_t offset() const { return off_; }
-  std::size_t remaining() const { return n_ - off_; }
+  std::size_t offset() const { return r_.offset(); }
+  std::size_t remaining() const { return r_.remaining(); }
   void section(std::string_view s) {
     if (!failed()) section_ = s;  // keep the section where the first failure happened
   }
-  Result result() const { return {err_, off_, section_}; }
+  Result result() const { return {err_, r_.offset(), section_}; }
   bool fail(Error e) {
     if (err_ == Error::None) err_ = e;
-    return false;
+    return r_.fail();
   }
 
-  bool need(std::size_t k) {
-    if (failed()) return false;
-    if (remaining() < k) return fail(Error::Overrun);
-    return true;
-  }
-  bool skip(std::size_t k) {
-    if (!need(k)) return false;
-    off_ += k;
-    return true;
-  }
-  bool u8(std::uint8_t& v) {
-    if (!need(1)) return false;
-    v = p_[off_++];
-    return true;
-  }
-  bool u16(std::uint16_t& v) {
-    if (!need(2)) return false;
-    v = static_cast<std::uint16_t>(p_[off_] | (p_[off_ + 1] << 8));
-    off_ += 2;
-    return true;
-  }
-  bool u32(std::uint32_t& v) {
-    if (!need(4)) return false;
-    v = std::uint32_t{p_[off_]} | (std::uint32_t{p_[off_ + 1]} << 8) | (std::uint32_t{p_[off_ + 2]} << 16) |
-        (std::uint32_t{p_[off_ + 3]} << 24);
-    off_ += 4;
-    return true;
-  }
+  bool need(std::size_t k) { return ok(r_.need(k)); }
+  bool skip(std::size_t k) { return ok(r_.skip(k)); }
+  bool u8(std::uint8_t& v) { return ok(r_.u8(v)); }
+  bool u16(std::uint16_t& v) { return ok(r_.le(v)); }
+  bool u32(std::uint32_t& v) { return ok(r_.le(v)); }
+  bool i32(std::int32_t& v) { return ok(r_.le(v)); }
+  bool f32(float& v) { return ok(r_.le(v)); }
+  // 64-bit fields are read as two 32-bit halves, as this decoder always has: a body that
+  // ends between them reports the offset after the low half.
   bool u64(std::uint64_t& v) {
     std::uint32_t lo = 0, hi = 0;
     if (!u32(lo) || !u32(hi)) return false;
     v = (std::uint64_t{hi} << 32) | lo;
     return true;
   }
-  bool i32(std::int32_t& v) {
-    std::uint32_t u = 0;
-    if (!u32(u)) return false;
-    v = static_cast<std::int32_t>(u);
-    return true;
-  }
-  bool f32(float& v) {
-    std::uint32_t u = 0;
-    if (!u32(u)) return false;
-    std::memcpy(&v, &u, 4);
-    return true;
-  }
   bool f64(double& v) {
     std::uint64_t u = 0;
     if (!u64(u)) return false;
-    std::memcpy(&v, &u, 8);
+    v = std::bit_cast<double>(u);
     return true;
   }
   bool vec3(Vec3& v) { return f32(v.x) && f32(v.y) && f32(v.z); }
   bool quat(Quat& q) { return f32(q.x) && f32(q.y) && f32(q.z) && f32(q.w); }
+  bool bytes(std::size_t k, std::span<const std::uint8_t>& out) { return ok(r_.bytes(k, out)); }
 
   // A NUL-terminated string inside the body.
-  bool str(std::string_view& s) {
-    if (failed()) return false;
-    const void* end = std::memchr(p_ + off_, 0, remaining());
-    if (!end) return fail(Error::BadString);
-    const auto len = static_cast<std::size_t>(static_cast<const std::uint8_t*>(end) - (p_ + off_));
-    s = std::string_view(reinterpret_cast<const char*>(p_ + off_), len);
-    off_ += len + 1;
-    return true;
-  }
+  bool str(std::string_view& s) { return ok(r_.cstr(s), Error::BadString); }
   bool name(Name& n) {
     std::string_view s;
     if (!str(s)) return false;
@@ -155,20 +121,20 @@ class Reader {
     std::int32_t size = 0;
     if (!i32(size)) return false;
     if (size < 0 || static_cast<std::size_t>(size) > remaining()) return fail(Error::BadCount);
-    end = off_ + static_cast<std::size_t>(size);
+    end = offset() + static_cast<std::size_t>(size);
     return true;
   }
   bool end_sized(std::size_t end) {
     if (failed()) return false;
-    if (off_ > end) return fail(Error::SectionSize);
-    off_ = end;
-    return true;
+    if (offset() > end) return fail(Error::SectionSize);
+    return ok(r_.seek(end));
   }
 
  private:
-  const std::uint8_t* p_;
-  std::size_t n_;
-  std::size_t off_ = 0;
+  // A ByteReader result: a failed read fails the decoder with `why` (unless it already had).
+  bool ok(bool read, Error why = Error::Overrun) { return read || fail(why); }
+
+  net::ByteReader r_;
   Error err_ = Error::None;
   std::string_view section_ = "";
 };
@@ -564,10 +530,9 @@ namespace {
 bool read_sender(Reader& r, std::array<char, kSenderNameSize + 1>& name, Version& app, Version& natnet) {
   if (!r.need(kSenderSize)) return false;
   // A fixed 256-byte field: the name ends at the first NUL (what follows is uninitialised).
-  std::string_view field;
-  std::uint8_t raw[kSenderNameSize];
-  for (auto& b : raw) r.u8(b);
-  field = std::string_view(reinterpret_cast<const char*>(raw), kSenderNameSize);
+  std::span<const std::uint8_t> raw;
+  r.bytes(kSenderNameSize, raw);
+  std::string_view field(reinterpret_cast<const char*>(raw.data()), raw.size());
   const auto nul = field.find('\0');
   if (nul != std::string_view::npos) field = field.substr(0, nul);
   core::to_utf8(field, name.data(), name.size());

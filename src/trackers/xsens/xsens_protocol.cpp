@@ -5,6 +5,7 @@
 
 #include "core/math.hpp"
 #include "core/sanitize.hpp"
+#include "net/byte_reader.hpp"
 
 namespace mh::trackers::xsens {
 
@@ -30,16 +31,6 @@ const std::array<Segment, core::kJointCount> kJointSegment = {
 
 namespace {
 
-std::uint32_t be32(const std::uint8_t* p) {
-  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
-}
-std::uint16_t be16(const std::uint8_t* p) { return static_cast<std::uint16_t>((p[0] << 8) | p[1]); }
-float bef(const std::uint8_t* p) {
-  const std::uint32_t u = be32(p);
-  float f;
-  std::memcpy(&f, &u, 4);
-  return f;
-}
 bool finite(std::initializer_list<float> v) {
   for (float f : v)
     if (!std::isfinite(f)) return false;
@@ -109,16 +100,13 @@ DecodeError parse_header(const std::uint8_t* d, std::size_t size, Header& h) {
   if (std::memcmp(d, "MXTP", 4) != 0) return DecodeError::BadMagic;
   if (d[4] < '0' || d[4] > '9' || d[5] < '0' || d[5] > '9') return DecodeError::BadType;
   h.type = static_cast<std::uint8_t>((d[4] - '0') * 10 + (d[5] - '0'));
-  h.sample = be32(d + 6);
-  h.datagram_index = d[10] & 0x7f;
-  h.last_datagram = (d[10] & 0x80) != 0;
-  h.items = d[11];
-  h.time_ms = be32(d + 12);
-  h.character = d[16];
-  h.body_segments = d[17];
-  h.props = d[18];
-  h.fingers = d[19];
-  h.payload_size = be16(d + 22);
+  net::ByteReader r(d + 6, kHeaderSize - 6);  // the 24 bytes are there: no read below fails
+  std::uint8_t counter = 0;
+  r.be(h.sample, counter, h.items, h.time_ms, h.character, h.body_segments, h.props, h.fingers);
+  r.skip(2);  // reserved
+  r.be(h.payload_size);
+  h.datagram_index = counter & 0x7f;
+  h.last_datagram = (counter & 0x80) != 0;
   // Older MVN versions leave the size 0 (the bytes were reserved); otherwise it must match.
   if (h.payload_size != 0 && h.payload_size != size - kHeaderSize) return DecodeError::PayloadSizeMismatch;
   return DecodeError::None;
@@ -136,12 +124,12 @@ std::size_t record_size(std::uint8_t type) {
 DecodeError decode_pose_quaternion(std::span<const std::uint8_t> payload, std::size_t items, BodyPose& out) {
   if (payload.size() != items * 32) return DecodeError::BadItemCount;
   for (auto& s : out) s.present = false;
+  net::ByteReader r(payload);
   for (std::size_t i = 0; i < items; ++i) {
-    const std::uint8_t* r = payload.data() + i * 32;
-    const std::uint32_t id = be32(r);
+    std::uint32_t id = 0;
+    float x = 0, y = 0, z = 0, qw = 0, qx = 0, qy = 0, qz = 0;
+    if (!r.be(id, x, y, z, qw, qx, qy, qz)) return DecodeError::Truncated;  // not reached: size checked
     if (id == 0) return DecodeError::BadSegmentId;
-    const float x = bef(r + 4), y = bef(r + 8), z = bef(r + 12);
-    const float qw = bef(r + 16), qx = bef(r + 20), qy = bef(r + 24), qz = bef(r + 28);
     if (const auto e = core::check_position(x, y, z); e != core::ValueError::None) return from(e);
     Eigen::Quaternionf q(qw, qx, qy, qz);
     if (const auto e = core::check_rotation(q); e != core::ValueError::None) return from(e);
@@ -160,12 +148,12 @@ DecodeError decode_pose_euler(std::span<const std::uint8_t> payload, std::size_t
   for (auto& s : out) s.present = false;
   constexpr float kDeg = 3.14159265358979f / 180.0f;
   const Eigen::Quaternionf& c = q_hub_mvn();  // the Y-up frame has the hub's axes
+  net::ByteReader r(payload);
   for (std::size_t i = 0; i < items; ++i) {
-    const std::uint8_t* r = payload.data() + i * 28;
-    const std::uint32_t id = be32(r);
+    std::uint32_t id = 0;
+    float x = 0, y = 0, z = 0, rx = 0, ry = 0, rz = 0;
+    if (!r.be(id, x, y, z, rx, ry, rz)) return DecodeError::Truncated;  // not reached: size checked
     if (id == 0) return DecodeError::BadSegmentId;
-    const float x = bef(r + 4), y = bef(r + 8), z = bef(r + 12);
-    const float rx = bef(r + 16), ry = bef(r + 20), rz = bef(r + 24);
     if (!finite({x, y, z, rx, ry, rz})) return DecodeError::NotFinite;
     if (std::fabs(rx) > kMaxAbsEulerDeg || std::fabs(ry) > kMaxAbsEulerDeg || std::fabs(rz) > kMaxAbsEulerDeg)
       return DecodeError::OutOfRange;
@@ -186,10 +174,11 @@ DecodeError decode_pose_euler(std::span<const std::uint8_t> payload, std::size_t
 
 DecodeError decode_points(std::span<const std::uint8_t> payload, std::size_t items, std::size_t& count) {
   if (payload.size() != items * 16) return DecodeError::BadItemCount;
+  net::ByteReader r(payload);
   for (std::size_t i = 0; i < items; ++i) {
-    const std::uint8_t* r = payload.data() + i * 16;
-    if (const auto e = core::check_position(bef(r + 4), bef(r + 8), bef(r + 12)); e != core::ValueError::None)
-      return from(e);
+    float x = 0, y = 0, z = 0;
+    if (!r.skip(4) || !r.be(x, y, z)) return DecodeError::Truncated;  // not reached: size checked
+    if (const auto e = core::check_position(x, y, z); e != core::ValueError::None) return from(e);
   }
   count = items;
   return DecodeError::None;
@@ -217,31 +206,19 @@ DecodeError decode_meta_name(std::span<const std::uint8_t> payload, char* name, 
 
 DecodeError decode_scale(std::span<const std::uint8_t> payload, NullPose& out) {
   out.present.reset();
-  const std::uint8_t* p = payload.data();
-  std::size_t left = payload.size();
-  auto take = [&](std::size_t n) -> const std::uint8_t* {
-    if (left < n) return nullptr;
-    const std::uint8_t* r = p;
-    p += n;
-    left -= n;
-    return r;
-  };
-  const std::uint8_t* r = take(4);
-  if (!r) return DecodeError::Truncated;
-  const std::uint32_t segments = be32(r);
+  net::ByteReader r(payload);
+  std::uint32_t segments = 0;
+  if (!r.be(segments)) return DecodeError::Truncated;
   // Each segment needs at least 16 bytes, so a huge count is caught before looping long.
-  if (segments > left / 16) return DecodeError::Truncated;
+  if (segments > r.remaining() / 16) return DecodeError::Truncated;
   for (std::uint32_t i = 0; i < segments; ++i) {
-    const std::uint8_t* len_p = take(4);
-    if (!len_p) return DecodeError::Truncated;
-    const std::uint32_t len = be32(len_p);
-    if (len > left) return DecodeError::Truncated;
-    const char* nm = reinterpret_cast<const char*>(take(len));
-    const std::uint8_t* xyz = take(12);
-    if (!xyz) return DecodeError::Truncated;
-    const Eigen::Vector3f v(bef(xyz), bef(xyz + 4), bef(xyz + 8));
+    std::uint32_t len = 0;
+    std::span<const std::uint8_t> nm;
+    float x = 0, y = 0, z = 0;
+    if (!r.be(len) || !r.bytes(len, nm) || !r.be(x, y, z)) return DecodeError::Truncated;
+    const Eigen::Vector3f v(x, y, z);
     if (const auto e = core::check_position(v); e != core::ValueError::None) return from(e);
-    std::string_view name(nm, len);
+    std::string_view name(reinterpret_cast<const char*>(nm.data()), nm.size());
     while (!name.empty() && name.back() == '\0') name.remove_suffix(1);
     for (std::size_t s = 0; s < kBodySegments; ++s) {
       if (kSegmentNames[s] == name) {
@@ -252,17 +229,14 @@ DecodeError decode_scale(std::span<const std::uint8_t> payload, NullPose& out) {
     }
   }
   // Point definitions follow; validated for bounds so a broken packet is reported.
-  if (left == 0) return DecodeError::None;
-  r = take(4);
-  if (!r) return DecodeError::Truncated;
-  const std::uint32_t points = be32(r);
-  if (points > left / 24) return DecodeError::Truncated;
+  if (r.remaining() == 0) return DecodeError::None;
+  std::uint32_t points = 0;
+  if (!r.be(points)) return DecodeError::Truncated;
+  if (points > r.remaining() / 24) return DecodeError::Truncated;
   for (std::uint32_t i = 0; i < points; ++i) {
-    if (!take(4)) return DecodeError::Truncated;  // segment id, point id
-    const std::uint8_t* len_p = take(4);
-    if (!len_p) return DecodeError::Truncated;
-    const std::uint32_t len = be32(len_p);
-    if (len > left || !take(len) || !take(4 + 12)) return DecodeError::Truncated;
+    std::uint32_t len = 0;
+    // segment id, point id; name length, name; flags, position
+    if (!r.skip(4) || !r.be(len) || !r.skip(len) || !r.skip(4 + 12)) return DecodeError::Truncated;
   }
   return DecodeError::None;
 }
