@@ -51,12 +51,6 @@ std::vector<ParamSpec> param_specs() {
   };
 }
 
-// Absolute, else against the config file's directory, then the data directory; a
-// directory or device is refused by name ("'/etc' is a directory, expected a BVH file").
-std::string resolve_path(const std::string& file, const core::FactoryEnv& env) {
-  return core::resolve_input_file(file, env, "BVH file");
-}
-
 }  // namespace
 
 json mapping_json(const BvhMotion& m, const JointMapping& map, const SkeletonBuilder& b) {
@@ -78,7 +72,9 @@ namespace {
 class BvhTracker final : public core::Tracker, private core::PlaybackSource {
  public:
   BvhTracker(const core::Params& params, const core::FactoryEnv& env) {
-    path_ = resolve_path(params.get<std::string>("file"), env);
+    // Absolute, else against the config file's directory, then the data directory; a
+    // directory or device is refused by name ("'/etc' is a directory, expected a BVH file").
+    path_ = core::resolve_input_file(params.get<std::string>("file"), env, "BVH file");
     try {
       motion_ = std::make_unique<BvhMotion>(load_file(path_));
     } catch (const BvhError& e) {
