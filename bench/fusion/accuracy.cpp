@@ -275,7 +275,7 @@ FusionRun fuse(const Take& take, const Member& a, const Member& b, double calib_
   for (auto it = extra_config.begin(); it != extra_config.end(); ++it) cfg[it.key()] = it.value();
   if (auto err = core::validate_params(fusion_param_specs(), cfg))
     throw std::invalid_argument("fusion config: " + err->key + ": " + err->message);
-  FusionProcessor proc(parse_fusion_config(cfg));
+  FusionProcessor proc(parse_fusion_config(cfg, testing::builtin_accuracy()));
 
   core::Skeleton gt;
   for (const auto& f : fa) {

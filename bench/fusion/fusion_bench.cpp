@@ -57,7 +57,7 @@ void BM_FusionPerFrame(benchmark::State& state) {
   const auto frames = merge({make_stream(scene_truth(scene), people, 4.0, a), make_stream(scene_truth(scene), people, 4.0, b)});
   fusion::FusionConfig c;
   c.members = {fusion::MemberConfig{.id = 1, .type = "natnet"}, fusion::MemberConfig{.id = 2, .type = "azure-kinect"}};
-  for (auto& m : c.members) m.accuracy = fusion::default_accuracy(m.type);
+  for (auto& m : c.members) m.accuracy = fusion::default_accuracy(m.type, fusion::testing::builtin_accuracy());
   fusion::FusionEngine e(c);
   core::Frame out;
   std::size_t i = 0;

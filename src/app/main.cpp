@@ -45,6 +45,9 @@ nlohmann::json types_json(const std::vector<T>& types) {
     nlohmann::json params = nlohmann::json::array();
     for (const auto& p : t.params) params.push_back(p.to_json());
     arr.push_back({{"id", t.id}, {"name", t.name}, {"description", t.description}, {"params", params}});
+    // A tracker type's fusion accuracy profile (null when it declares none).
+    if constexpr (requires { t.accuracy; })
+      arr.back()["accuracy"] = t.accuracy ? t.accuracy->to_json() : nlohmann::json(nullptr);
   }
   return arr;
 }
@@ -60,6 +63,7 @@ int list_types(bool as_json) {
                "[tracker.transform] position/rotation/scale.\n";
   for (const auto& t : reg.trackers.all()) {
     std::cout << "\n  " << t.id << ": " << t.name << "\n    " << t.description << "\n";
+    std::cout << "    fusion accuracy: " << (t.accuracy ? t.accuracy->to_json().dump() : "none declared (weight 1)") << "\n";
     print_params(t.params);
   }
   std::cout << "\nProcessor types ([[fusion]] groups):\n";

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <span>
 
 #include "core/skeleton.hpp"
@@ -23,6 +24,10 @@ class Processor {
   // own stable person id) and returns how many. Set next_due_ns to the next time it wants
   // to be called without new frames (INT64_MAX: only when frames arrive).
   virtual std::size_t poll(std::int64_t now_ns, std::span<Frame> out, std::int64_t& next_due_ns) = 0;
+  // Properties for status displays (the hub's status "info"), such as the accuracy each
+  // fusion member is weighed by. The one call from any thread: return what does not
+  // change after construction (or atomics).
+  virtual nlohmann::json info() const { return nlohmann::json::object(); }
 };
 
 }  // namespace mh::core

@@ -3,8 +3,10 @@
 #include <sys/eventfd.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <condition_variable>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <mutex>
 
@@ -23,6 +25,53 @@ std::string_view name(TrackerState s) {
     case TrackerState::Retrying: return "retrying";
   }
   return "?";
+}
+
+AccuracyProfile AccuracyProfile::uniform(float position, float rotation) {
+  AccuracyProfile a;
+  a.position.fill(position);
+  a.rotation.fill(rotation);
+  return a;
+}
+
+AccuracyProfile& AccuracyProfile::set_position(std::initializer_list<Joint> joints, float weight) {
+  for (Joint j : joints) position[index(j)] = weight;
+  return *this;
+}
+
+AccuracyProfile& AccuracyProfile::set_rotation(std::initializer_list<Joint> joints, float weight) {
+  for (Joint j : joints) rotation[index(j)] = weight;
+  return *this;
+}
+
+namespace {
+// A float weight as the double it was written as (0.6f prints 0.6, not 0.6000000238...).
+double written(float v) { return std::strtod(fmt::format("{}", v).c_str(), nullptr); }
+
+nlohmann::json weights_json(const std::array<float, kJointCount>& w) {
+  // The most common weight is the default (the first of equally common ones).
+  float common = w[0];
+  std::size_t best = 0;
+  for (float v : w) {
+    const auto n = static_cast<std::size_t>(std::count(w.begin(), w.end(), v));
+    if (n > best) best = n, common = v;
+  }
+  nlohmann::json j = {{"default", written(common)}};
+  for (std::size_t i = 0; i < kJointCount; ++i)
+    if (w[i] != common) j[std::string(kJoints[i].name)] = written(w[i]);
+  return j;
+}
+}  // namespace
+
+nlohmann::json AccuracyProfile::to_json() const {
+  return {{"position", weights_json(position)}, {"rotation", weights_json(rotation)}};
+}
+
+std::map<std::string, AccuracyProfile> declared_accuracy(const std::vector<TrackerType>& types) {
+  std::map<std::string, AccuracyProfile> out;
+  for (const auto& t : types)
+    if (t.accuracy) out.emplace(t.id, *t.accuracy);
+  return out;
 }
 
 TrackerContext::TrackerContext(TrackerId id, std::stop_token stop, SpscRing<Frame>& ring, Waker& waker,

@@ -10,14 +10,17 @@
 
 #include <spdlog/logger.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <functional>
+#include <initializer_list>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stop_token>
 #include <string>
 #include <vector>
@@ -159,6 +162,27 @@ class Tracker {
   }
 };
 
+// How well a tracker type measures each joint, as fusion weighs it: relative inverse
+// variances per joint (1 = the neutral weight; 10 = a tenth of the variance), for positions
+// and for rotations. Declared on the tracker's type (TrackerType::accuracy), beside its code
+// and reasoned from its sensor; a fusion group starts each member from its type's profile,
+// then applies the group's `accuracy` / `rotation_accuracy` overrides. Plain value.
+struct AccuracyProfile {
+  std::array<float, kJointCount> position;
+  std::array<float, kJointCount> rotation;
+
+  static AccuracyProfile uniform(float position, float rotation);
+  // The weight a type without a declared profile gets: 1 everywhere.
+  static AccuracyProfile neutral() { return uniform(1.0f, 1.0f); }
+  AccuracyProfile& set_position(std::initializer_list<Joint> joints, float weight);
+  AccuracyProfile& set_rotation(std::initializer_list<Joint> joints, float weight);
+  // {"position": {"default": w, "HAND_L": w2, ...}, "rotation": {...}}: the most common
+  // weight as `default` plus every joint that differs (the form of a fusion group's
+  // accuracy tables, so it can be copied into a config and edited).
+  nlohmann::json to_json() const;
+  bool operator==(const AccuracyProfile&) const = default;
+};
+
 // Where a factory resolves relative paths and finds shipped data.
 struct FactoryEnv {
   std::string base_dir;  // directory of the config file ("" for the embedded default)
@@ -171,6 +195,9 @@ struct FactoryEnv {
   // so a fusion group can pick per-type default accuracies for its members. A snapshot:
   // trackers added later are not in it.
   std::map<TrackerId, std::string> tracker_types;
+  // The accuracy profile of every registered tracker type that declares one (type id ->
+  // profile), set by the hub for processors: a fusion group weights its members by it.
+  std::map<std::string, AccuracyProfile> tracker_accuracy;
 };
 
 // Resolves a tracker's input file like the file trackers do (absolute; else against the
@@ -188,6 +215,13 @@ struct TrackerType {
   std::string description;
   std::vector<ParamSpec> params;
   std::function<std::unique_ptr<Tracker>(const Params&, const FactoryEnv&)> create;
+  // How well this type measures each joint, for fusion (set in the type's registration
+  // function). Every built-in type declares one; absent = fusion warns and weighs 1.
+  std::optional<AccuracyProfile> accuracy;
 };
+
+// The profiles `types` declare (type id -> profile; types that declare none are absent), as
+// the hub passes them to processors in FactoryEnv::tracker_accuracy.
+std::map<std::string, AccuracyProfile> declared_accuracy(const std::vector<TrackerType>& types);
 
 }  // namespace mh::core

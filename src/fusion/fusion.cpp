@@ -30,43 +30,12 @@ JointWeights fill(float v) {
   w.fill(v);
   return w;
 }
-void set(JointWeights& w, std::initializer_list<Joint> joints, float v) {
-  for (Joint j : joints) w[core::index(j)] = v;
-}
-const std::initializer_list<Joint> kHands = {Joint::HandL, Joint::HandR};
-const std::initializer_list<Joint> kForearms = {Joint::ForearmL, Joint::ForearmR};
-const std::initializer_list<Joint> kFeet = {Joint::FootL, Joint::FootR, Joint::ToeL, Joint::ToeR};
 
 }  // namespace
 
-TypeAccuracy default_accuracy(const std::string& type) {
-  TypeAccuracy a{fill(1.0f), fill(1.0f)};
-  if (type == "azure-kinect" || type == "azure-kinect-json" || type == "kinect") {
-    // Depth camera: torso well seen, hands and feet noisy and often wrong; rotations of
-    // end joints are guesses.
-    a.position = fill(1.0f);
-    set(a.position, kForearms, 0.6f);
-    set(a.position, kHands, 0.25f);
-    set(a.position, kFeet, 0.4f);
-    a.rotation = fill(0.5f);
-    set(a.rotation, kHands, 0.1f);
-    set(a.rotation, kFeet, 0.2f);
-  } else if (type == "natnet" || type == "vicon" || type == "qualisys") {
-    // Optical markers: millimetre positions, rigid-body hands best of all.
-    a.position = fill(10.0f);
-    set(a.position, kHands, 20.0f);
-    a.rotation = fill(4.0f);
-  } else if (type == "xsens") {
-    // Inertial suit: excellent rotations, positions drift over time.
-    a.position = fill(0.5f);
-    a.rotation = fill(4.0f);
-  } else if (type == "vmc") {
-    a.position = fill(0.5f);  // VR trackers through an IK solver: head and hands better
-    set(a.position, kHands, 2.0f);
-    a.position[core::index(Joint::Head)] = 2.0f;
-    a.rotation = fill(1.0f);
-  }
-  return a;
+TypeAccuracy default_accuracy(const std::string& type, const AccuracyProfiles& declared) {
+  if (auto it = declared.find(type); it != declared.end()) return it->second;
+  return core::AccuracyProfile::neutral();
 }
 
 Eigen::Quaternionf average_quaternions(const Eigen::Quaternionf* q, const float* w, std::size_t n) {
@@ -92,7 +61,8 @@ std::vector<ParamSpec> fusion_param_specs() {
       {.key = "members", .type = ParamType::IntList, .description = "Tracker ids fused by this group",
        .min = 0, .max = static_cast<double>(core::kMaxTrackerId), .required = true},
       {.key = "member_types", .type = ParamType::StringMap, .default_value = nlohmann::json::object(),
-       .description = "Tracker type per member id (e.g. {\"1\" = \"azure-kinect\"}) for default accuracies"},
+       .description = "Tracker type per member id ({\"1\" = \"<type id>\"}) whose declared accuracy profile the "
+                      "member starts from; defaults to each member's tracker type in the hub"},
       {.key = "accuracy", .type = ParamType::Table, .default_value = nlohmann::json::object(),
        .description = "Position weight per member and joint: {\"<id>\" = { default = 1.0, HAND_L = 4.0 }} "
                       "or {\"<id>\" = 2.0}; overrides the type defaults"},
@@ -158,7 +128,7 @@ void apply_accuracy(const nlohmann::json& table, const std::string& key, core::T
 }
 }  // namespace
 
-FusionConfig parse_fusion_config(const nlohmann::json& p) {
+FusionConfig parse_fusion_config(const nlohmann::json& p, const AccuracyProfiles& declared) {
   FusionConfig c;
   const auto& members = p.at("members");
   if (members.empty()) throw core::ConfigError("members", "expected at least one member tracker id");
@@ -189,7 +159,8 @@ FusionConfig parse_fusion_config(const nlohmann::json& p) {
   for (auto& m : c.members) {
     const std::string sid = std::to_string(m.id);
     if (types.contains(sid)) m.type = types.at(sid).get<std::string>();
-    m.accuracy = default_accuracy(m.type);
+    m.accuracy = default_accuracy(m.type, declared);
+    m.accuracy_declared = declared.count(m.type) > 0;
     apply_accuracy(acc, "accuracy", m.id, m.accuracy.position);
     apply_accuracy(racc, "rotation_accuracy", m.id, m.accuracy.rotation);
     if (offsets.contains(sid)) {
@@ -210,6 +181,30 @@ FusionConfig parse_fusion_config(const nlohmann::json& p) {
   if (p.contains("filter") && !p.at("filter").is_null()) c.filter = parse_filter(p.at("filter"), "filter");
   if (p.contains("simulate") && !p.at("simulate").is_null()) c.simulate = parse_simulate(p.at("simulate"), "simulate");
   return c;
+}
+
+nlohmann::json accuracy_status(const FusionConfig& c) {
+  nlohmann::json members = nlohmann::json::array();
+  for (const auto& m : c.members)
+    members.push_back({{"id", m.id},
+                       {"type", m.type},
+                       {"accuracy_profile", m.accuracy_declared ? "declared by the type" : "default (weight 1)"},
+                       {"accuracy", m.accuracy.to_json()}});
+  return members;
+}
+
+std::vector<std::string> accuracy_warnings(const FusionConfig& c) {
+  std::vector<std::string> out;
+  for (const auto& m : c.members) {
+    if (m.accuracy_declared) continue;
+    const std::string who = "member tracker " + std::to_string(m.id);
+    out.push_back((m.type.empty() ? who + " has no known type (not in the hub when the group was created, no "
+                                          "member_types entry)"
+                                  : who + "'s type '" + m.type + "' declares no accuracy profile") +
+                  "; it is weighed with the default accuracy 1 on every joint unless accuracy / "
+                  "rotation_accuracy set it");
+  }
+  return out;
 }
 
 FusionEngine::FusionEngine(FusionConfig config) : config_(std::move(config)) {

@@ -21,6 +21,7 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
@@ -30,6 +31,7 @@
 #include "core/body_model.hpp"
 #include "core/params.hpp"
 #include "core/skeleton.hpp"
+#include "core/tracker.hpp"
 #include "fusion/one_euro.hpp"
 #include "fusion/simulate.hpp"
 
@@ -37,14 +39,13 @@ namespace mh::fusion {
 
 using JointWeights = std::array<float, core::kJointCount>;
 
-// Default accuracies (relative inverse variances) by tracker type: marker-based systems
-// (natnet) above inertial suits (xsens: good rotations, drifting positions) above depth
-// cameras (azure-kinect: poor hands and feet). Unknown types get 1 everywhere.
-struct TypeAccuracy {
-  JointWeights position;
-  JointWeights rotation;
-};
-TypeAccuracy default_accuracy(const std::string& tracker_type);
+// Per-joint accuracies (relative inverse variances) of a member: its tracker type's
+// declared profile (core::TrackerType::accuracy, beside each tracker's code), then the
+// group's overrides. This file holds no type names.
+using TypeAccuracy = core::AccuracyProfile;
+using AccuracyProfiles = std::map<std::string, core::AccuracyProfile>;  // type id -> declared profile
+// The profile `tracker_type` declares in `declared`, or the neutral 1 everywhere.
+TypeAccuracy default_accuracy(const std::string& tracker_type, const AccuracyProfiles& declared);
 
 // Weighted average of unit quaternions (Markley, Cheng, Crassidis, Oshman 2007): the
 // eigenvector of the largest eigenvalue of sum w q q^T. Sign-invariant. n <= 16.
@@ -54,6 +55,7 @@ struct MemberConfig {
   core::TrackerId id = 0;
   std::string type;          // tracker type id, for default accuracies ("" = unknown)
   TypeAccuracy accuracy{};   // per joint weights (defaults by type, then config overrides)
+  bool accuracy_declared = false;  // the type declared a profile (else the neutral 1 was used)
   double time_offset = 0.0;  // s subtracted from the member's receive times (calibration)
 };
 
@@ -77,7 +79,14 @@ struct FusionConfig {
 std::vector<core::ParamSpec> fusion_param_specs();
 // From validated params (validate_params with fusion_param_specs()). Throws
 // core::ConfigError naming the key (e.g. "accuracy.2.HAND_X").
-FusionConfig parse_fusion_config(const nlohmann::json& params);
+// Member types (`member_types`) take their default accuracies from `declared`.
+FusionConfig parse_fusion_config(const nlohmann::json& params, const AccuracyProfiles& declared = {});
+// What each member is weighed by, for status: id, type, whether the type declared its
+// profile or the neutral default is used, and the profile after the group's overrides.
+nlohmann::json accuracy_status(const FusionConfig& config);
+// One warning per member whose type declares no accuracy profile (or that has no type),
+// naming the type and the default used. Empty when every member's type declares one.
+std::vector<std::string> accuracy_warnings(const FusionConfig& config);
 
 class FusionEngine {
  public:

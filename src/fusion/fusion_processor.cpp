@@ -1,5 +1,7 @@
 #include "fusion/fusion_processor.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include "core/registry.hpp"
 #include "fusion/staged_tracker.hpp"
 
@@ -49,7 +51,9 @@ void mh_register_processor_fusion(mh::core::Registry& r) {
                      "joints, bone lengths, latency compensation, optional filter",
       .params = fusion_param_specs(),
       .create = [](const mh::core::Params& p, const mh::core::FactoryEnv& env) -> std::unique_ptr<mh::core::Processor> {
-        return std::make_unique<FusionProcessor>(parse_fusion_config(with_member_types(p.json(), env.tracker_types)));
+        auto config = parse_fusion_config(with_member_types(p.json(), env.tracker_types), env.tracker_accuracy);
+        for (const auto& w : accuracy_warnings(config)) spdlog::warn("fusion: {}", w);
+        return std::make_unique<FusionProcessor>(std::move(config));
       },
   });
   r.decorate_tracker = &decorate_tracker;

@@ -314,6 +314,7 @@ void Hub::add_processor(TrackerConfig cfg) {
     for (const auto& [id, slot] : slots_)
       if (!slot->processor) env.tracker_types[id] = slot->config.type;
   }
+  env.tracker_accuracy = core::declared_accuracy(registry_.trackers.all());
   auto p = registry_.processors.find(cfg.type)->create(core::Params(cfg.params), env);
   if (!p) throw ConfigError("type", "processor type '" + cfg.type + "' returned no instance");
   add_processor(std::move(cfg), std::move(p));
@@ -424,6 +425,7 @@ nlohmann::json Hub::status() const {
       std::lock_guard instance_lock(slot->instance_mutex);
       if (slot->instance) info = slot->instance->info();
     }
+    if (slot->processor) info = slot->processor->info();
     nlohmann::json t = {
         {"id", id},
         {"type", slot->config.type},

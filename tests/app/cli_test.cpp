@@ -3,6 +3,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
 #include <unistd.h>
 
 #include "support/motionhub_command.hpp"
@@ -102,6 +104,57 @@ TEST(Cli, TrackersListsTypesAsJson) {
   EXPECT_EQ(r.code, 0);
   EXPECT_NE(r.out.find("\"trackers\""), std::string::npos);
   EXPECT_NE(r.out.find("\"outputs\""), std::string::npos);
+}
+
+// The tracker types `motionhub trackers --json` lists, parsed.
+nlohmann::json tracker_types_json() {
+  const auto r = run_motionhub("trackers --json");
+  EXPECT_EQ(r.code, 0) << r.out;
+  const auto start = r.out.find('{');
+  if (start == std::string::npos) return nlohmann::json::array();
+  return nlohmann::json::parse(r.out.substr(start)).at("trackers");
+}
+
+TEST(Cli, TrackersJsonListsAFusionAccuracyProfileForEveryTrackerType) {
+  const auto types = tracker_types_json();
+  ASSERT_GE(types.size(), 8u);
+  for (const auto& t : types) {
+    const auto& a = t.value("accuracy", nlohmann::json());
+    ASSERT_TRUE(a.is_object()) << t.at("id") << " declares no accuracy profile";
+    for (const char* kind : {"position", "rotation"}) {
+      ASSERT_TRUE(a.contains(kind) && a.at(kind).contains("default")) << t.at("id") << " " << a.dump();
+      for (auto it = a.at(kind).begin(); it != a.at(kind).end(); ++it)
+        EXPECT_TRUE(it->is_number() && it->get<double>() > 0) << t.at("id") << " " << kind << "." << it.key();
+    }
+  }
+}
+
+// The first column of README.md's tracker table (the rows after "| type | what |").
+std::set<std::string> readme_tracker_table_types() {
+  std::ifstream in(std::string(MH_TEST_DATA_DIR) + "/../../README.md");
+  std::set<std::string> ids;
+  std::string line;
+  bool in_table = false;
+  while (std::getline(in, line)) {
+    if (line.rfind("| type | what |", 0) == 0) {
+      in_table = true;
+      continue;
+    }
+    if (!in_table) continue;
+    if (line.rfind("|", 0) != 0) break;
+    const auto a = line.find('`'), b = line.find('`', a + 1);
+    if (a != std::string::npos && b != std::string::npos && line.find('|', 1) > b) ids.insert(line.substr(a + 1, b - a - 1));
+  }
+  return ids;
+}
+
+TEST(Cli, ReadmeTrackerTableHasARowForEveryRegisteredTrackerType) {
+  const auto table = readme_tracker_table_types();
+  ASSERT_FALSE(table.empty()) << "no tracker table (| type | what | ...) in README.md";
+  const auto types = tracker_types_json();
+  ASSERT_FALSE(types.empty());
+  for (const auto& t : types)
+    EXPECT_TRUE(table.count(t.at("id").get<std::string>())) << t.at("id") << " has no row in README.md's tracker table";
 }
 
 }  // namespace

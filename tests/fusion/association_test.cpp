@@ -87,7 +87,7 @@ std::map<std::uint64_t, std::set<int>> fused_identities(bool member_swaps_ids) {
         for (std::uint8_t i = 0; i < f.skeleton_count; ++i) f.skeletons[i].id = static_cast<std::uint16_t>(1 - f.skeletons[i].id);
   FusionConfig cfg;
   cfg.members = {MemberConfig{.id = 1}, MemberConfig{.id = 2, .time_offset = 0.05}};
-  for (auto& m : cfg.members) m.accuracy = default_accuracy("");
+  for (auto& m : cfg.members) m.accuracy = default_accuracy("", {});
   FusionEngine e(cfg);
   std::map<std::uint64_t, std::set<int>> ids;
   core::Frame out;
@@ -138,7 +138,7 @@ TEST(Association, BodiesBeyondTheGateBecomeSeparatePeople) {
   b.people = {1};
   FusionConfig cfg;
   cfg.members = {MemberConfig{.id = 1}, MemberConfig{.id = 2}};
-  for (auto& m : cfg.members) m.accuracy = default_accuracy("");
+  for (auto& m : cfg.members) m.accuracy = default_accuracy("", {});
   FusionEngine e(cfg);
   core::Frame out;
   std::size_t most = 0;

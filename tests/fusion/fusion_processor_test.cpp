@@ -4,6 +4,7 @@
 
 #include "core/registry.hpp"
 #include "fusion/fusion_processor.hpp"
+#include "fusion_test_util.hpp"
 
 void mh_register_processor_fusion(mh::core::Registry& r);
 
@@ -19,6 +20,7 @@ std::unique_ptr<core::Processor> create(const nlohmann::json& params, const core
 TEST(FusionProcessorFactory, MemberTypesDefaultToTheHubTrackersTypes) {
   core::FactoryEnv env;
   env.tracker_types = {{1, "azure-kinect-json"}, {2, "natnet"}, {3, "synthetic"}};
+  env.tracker_accuracy = testing::builtin_accuracy();  // as the hub sets it
   auto p = create({{"members", {1, 2}}}, env);
   const auto& members = dynamic_cast<FusionProcessor&>(*p).engine().config().members;
   ASSERT_EQ(members.size(), 2u);
@@ -26,7 +28,7 @@ TEST(FusionProcessorFactory, MemberTypesDefaultToTheHubTrackersTypes) {
   EXPECT_EQ(members[1].type, "natnet");
   // The per-type defaults follow: marker hands outweigh depth-camera hands.
   const auto hand = core::index(core::Joint::HandL);
-  EXPECT_EQ(members[0].accuracy.position[hand], default_accuracy("azure-kinect-json").position[hand]);
+  EXPECT_EQ(members[0].accuracy.position[hand], default_accuracy("azure-kinect-json", env.tracker_accuracy).position[hand]);
   EXPECT_GT(members[1].accuracy.position[hand], members[0].accuracy.position[hand]);
 }
 

@@ -127,7 +127,7 @@ TEST(Fusion, AJointOneMemberLacksComesFromTheOther) {
 TEST(Fusion, AJointNobodySeesIsFilledFromItsParentWithTheLearntOffset) {
   FusionConfig c;
   c.members = {MemberConfig{.id = 1}};
-  c.members[0].accuracy = default_accuracy("");
+  c.members[0].accuracy = default_accuracy("", {});
   FusionEngine e(c);
   Scene scene(SceneConfig{.people = 1, .seed = 8, .motion = Motion::Walk});
   StreamSpec s;
@@ -160,7 +160,7 @@ TEST(Fusion, BoneLengthsOfANoisyMemberAreHeldNearTheirRunningEstimate) {
   const auto frames = make_stream(scene_truth(scene), 1, 8.0, s);
   FusionConfig c;
   c.members = {MemberConfig{.id = 1}};
-  c.members[0].accuracy = default_accuracy("");
+  c.members[0].accuracy = default_accuracy("", {});
   FusionEngine e(c);
   core::Frame out;
   auto len = [](const core::Skeleton& k) { return (k[Joint::ForearmL].position - k[Joint::ArmL].position).norm(); };
@@ -241,7 +241,7 @@ TEST(Fusion, TimeOffsetOfALateMemberIsCompensated) {
   auto run = [&](double offset) {
     FusionConfig c;
     c.members = {MemberConfig{.id = 1, .time_offset = offset}};
-    c.members[0].accuracy = default_accuracy("");
+    c.members[0].accuracy = default_accuracy("", {});
     FusionEngine e(c);
     return fused_mpjpe(e, frames, scene_truth(scene));
   };
@@ -278,7 +278,7 @@ LateMemberRun late_member_run(bool transfer, bool equal_members) {
   FusionConfig c;
   c.members = {MemberConfig{.id = 1, .type = equal_members ? "azure-kinect" : "natnet"},
                MemberConfig{.id = 2, .type = "azure-kinect", .time_offset = k.latency - m.latency}};
-  for (auto& mc : c.members) mc.accuracy = default_accuracy(mc.type);
+  for (auto& mc : c.members) mc.accuracy = default_accuracy(mc.type, testing::builtin_accuracy());
   c.transfer_motion = transfer;
   FusionEngine e(c);
   std::bitset<core::kJointCount> torso;
@@ -386,7 +386,7 @@ TEST(FusionConfig, MemberTypesGiveDefaultsAndTablesOverrideThem) {
                       {"member_types", {{"1", "azure-kinect"}, {"2", "natnet"}}},
                       {"accuracy", {{"1", {{"HAND_L", 0.05}}}}}};
   ASSERT_FALSE(core::validate_params(fusion_param_specs(), p));
-  const auto c = parse_fusion_config(p);
+  const auto c = parse_fusion_config(p, testing::builtin_accuracy());
   const auto hand = core::index(Joint::HandR);
   EXPECT_GT(c.members[1].accuracy.position[hand], 10 * c.members[0].accuracy.position[hand]);  // markers > depth
   EXPECT_FLOAT_EQ(c.members[0].accuracy.position[core::index(Joint::HandL)], 0.05f);

@@ -8,13 +8,19 @@
 #include <vector>
 
 #include "core/math.hpp"
+#include "core/registry.hpp"
 #include "fusion/calibration.hpp"
+#include "fusion/fusion.hpp"
 #include "fusion/simulate.hpp"
 #include "trackers/synthetic/synthetic_scene.hpp"
 
 namespace mh::fusion::testing {
 
 inline constexpr std::int64_t kT0 = 1'000'000'000'000;  // arbitrary steady-clock origin, ns
+
+// The accuracy profiles the built-in tracker types declare (as the hub hands them to a
+// fusion group). Callers link mh_plugins.
+inline AccuracyProfiles builtin_accuracy() { return core::declared_accuracy(core::builtin_registry().trackers.all()); }
 
 struct StreamSpec {
   core::TrackerId tracker = 1;

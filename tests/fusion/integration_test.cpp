@@ -77,7 +77,7 @@ Result run(bool markers_head_and_hands_only) {
   FusionConfig c;
   c.members = {MemberConfig{.id = 1, .type = "natnet"},
                MemberConfig{.id = 2, .type = "azure-kinect", .time_offset = r.calibration.time_offset}};
-  for (auto& mc : c.members) mc.accuracy = default_accuracy(mc.type);
+  for (auto& mc : c.members) mc.accuracy = default_accuracy(mc.type, testing::builtin_accuracy());
   FusionEngine e(c);
 
   // Errors over the last 6 s (not used for calibration).

@@ -252,5 +252,7 @@ core::TrackerType tracker_type() {
 }  // namespace mh::trackers::azure_kinect
 
 void mh_register_tracker_azure_kinect(mh::core::Registry& r) {
-  r.trackers.add(mh::trackers::azure_kinect::tracker_type());
+  auto type = mh::trackers::azure_kinect::tracker_type();
+  type.accuracy = mh::trackers::azure_kinect::k4abt_accuracy();  // depth camera: poor hands and feet
+  r.trackers.add(std::move(type));
 }

@@ -182,4 +182,16 @@ void from_hub(const core::Skeleton& s, std::uint64_t id, K4abtBody& out) {
   }
 }
 
+core::AccuracyProfile k4abt_accuracy() {
+  // Depth camera: torso well seen, hands and feet noisy and often wrong; rotations of end
+  // joints are guesses.
+  using core::Joint;
+  return core::AccuracyProfile::uniform(1.0f, 0.5f)
+      .set_position({Joint::ForearmL, Joint::ForearmR}, 0.6f)
+      .set_position({Joint::HandL, Joint::HandR}, 0.25f)
+      .set_position({Joint::FootL, Joint::FootR, Joint::ToeL, Joint::ToeR}, 0.4f)
+      .set_rotation({Joint::HandL, Joint::HandR}, 0.1f)
+      .set_rotation({Joint::FootL, Joint::FootR, Joint::ToeL, Joint::ToeR}, 0.2f);
+}
+
 }  // namespace mh::trackers::azure_kinect

@@ -36,6 +36,7 @@
 
 #include "core/sanitize.hpp"
 #include "core/skeleton.hpp"
+#include "core/tracker.hpp"
 
 namespace mh::trackers::azure_kinect {
 
@@ -147,5 +148,10 @@ void to_hub(const K4abtBody& body, core::Skeleton& out);
 // The 11 k4abt joints the hub does not carry (hand, hand tip, thumb, nose, eyes, ears) are
 // placed from their parents with fixed offsets and take their parent's orientation.
 void from_hub(const core::Skeleton& s, std::uint64_t id, K4abtBody& out);
+
+// How well k4abt body tracking measures each joint (the fusion weights of both k4abt
+// tracker types, azure-kinect and azure-kinect-json): a depth camera sees the torso well,
+// hands and feet noisily and often wrongly; rotations of end joints are guesses.
+core::AccuracyProfile k4abt_accuracy();
 
 }  // namespace mh::trackers::azure_kinect

@@ -187,5 +187,8 @@ core::TrackerType tracker_type() {
 }  // namespace mh::trackers::azure_kinect_json
 
 void mh_register_tracker_azure_kinect_json(mh::core::Registry& r) {
-  r.trackers.add(mh::trackers::azure_kinect_json::tracker_type());
+  auto type = mh::trackers::azure_kinect_json::tracker_type();
+  // Recorded k4abt output: the live tracker's depth-camera accuracy.
+  type.accuracy = mh::trackers::azure_kinect::k4abt_accuracy();
+  r.trackers.add(std::move(type));
 }

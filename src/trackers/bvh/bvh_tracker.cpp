@@ -217,4 +217,10 @@ core::TrackerType tracker_type() {
 
 }  // namespace mh::trackers::bvh
 
-void mh_register_tracker_bvh(mh::core::Registry& r) { r.trackers.add(mh::trackers::bvh::tracker_type()); }
+void mh_register_tracker_bvh(mh::core::Registry& r) {
+  auto type = mh::trackers::bvh::tracker_type();
+  // A file from any capture system, cleaned up or keyframed: nothing says which joints are
+  // better, so the neutral weight.
+  type.accuracy = mh::core::AccuracyProfile::neutral();
+  r.trackers.add(std::move(type));
+}

@@ -194,5 +194,8 @@ void mh_register_tracker_mmh_osc(mh::core::Registry& r) {
       .create = [](const mh::core::Params& p, const mh::core::FactoryEnv&) -> std::unique_ptr<mh::core::Tracker> {
         return std::make_unique<MmhOscTracker>(parse_config(p));
       },
+      // Another hub's output, of trackers this hub cannot see: the neutral weight (a group
+      // sets member_types to the sending tracker's type for its profile).
+      .accuracy = mh::core::AccuracyProfile::neutral(),
   });
 }

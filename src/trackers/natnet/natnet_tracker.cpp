@@ -528,5 +528,8 @@ void mh_register_tracker_natnet(mh::core::Registry& r) {
       .create = [](const mh::core::Params& p, const mh::core::FactoryEnv&) -> std::unique_ptr<mh::core::Tracker> {
         return std::make_unique<NatNetTracker>(parse_config(p));
       },
+      // Optical markers: millimetre positions, rigid-body hands best of all.
+      .accuracy = mh::core::AccuracyProfile::uniform(10.0f, 4.0f).set_position(
+          {mh::core::Joint::HandL, mh::core::Joint::HandR}, 20.0f),
   });
 }

@@ -188,5 +188,8 @@ void mh_register_tracker_synthetic(mh::core::Registry& r) {
       .create = [](const mh::core::Params& p, const mh::core::FactoryEnv&) -> std::unique_ptr<mh::core::Tracker> {
         return std::make_unique<SyntheticTracker>(parse_config(p));
       },
+      // Exact generated poses plus the noise it is told to add: the neutral weight, so
+      // synthetic members of a test group weigh alike unless the group says otherwise.
+      .accuracy = mh::core::AccuracyProfile::neutral(),
   });
 }

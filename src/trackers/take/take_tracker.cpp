@@ -165,4 +165,10 @@ core::TrackerType tracker_type() {
 
 }  // namespace mh::trackers::take
 
-void mh_register_tracker_take(mh::core::Registry& r) { r.trackers.add(mh::trackers::take::tracker_type()); }
+void mh_register_tracker_take(mh::core::Registry& r) {
+  auto type = mh::trackers::take::tracker_type();
+  // Replays whatever trackers were recorded, under the type "take": neutral weight (a group
+  // fusing a replayed tracker sets member_types to the recorded type for its profile).
+  type.accuracy = mh::core::AccuracyProfile::neutral();
+  r.trackers.add(std::move(type));
+}

@@ -218,5 +218,8 @@ void mh_register_tracker_vmc(mh::core::Registry& r) {
       .create = [](const mh::core::Params& p, const mh::core::FactoryEnv&) -> std::unique_ptr<mh::core::Tracker> {
         return std::make_unique<VmcTracker>(parse_config(p));
       },
+      // VR trackers through an IK solver: head and hands better.
+      .accuracy = mh::core::AccuracyProfile::uniform(0.5f, 1.0f).set_position(
+          {mh::core::Joint::HandL, mh::core::Joint::HandR, mh::core::Joint::Head}, 2.0f),
   });
 }

@@ -305,5 +305,7 @@ void mh_register_tracker_xsens(mh::core::Registry& r) {
       .create = [](const mh::core::Params& p, const mh::core::FactoryEnv&) -> std::unique_ptr<mh::core::Tracker> {
         return std::make_unique<XsensTracker>(parse_config(p));
       },
+      // Inertial suit: excellent rotations, positions drift over time.
+      .accuracy = mh::core::AccuracyProfile::uniform(0.5f, 4.0f),
   });
 }
