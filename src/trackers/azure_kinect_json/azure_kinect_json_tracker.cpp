@@ -22,17 +22,19 @@ using nlohmann::json;
 
 std::vector<ParamSpec> param_specs() {
   return {
-      {"file", ParamType::Path, nullptr,
-       "k4abt offline_processor JSON file; relative paths resolve against the config file's directory, then the "
-       "data directory",
-       "", std::nullopt, std::nullopt, {}, true},
-      {"loop", ParamType::Bool, true, "start again after the last frame; otherwise the tracker finishes"},
-      {"speed", ParamType::Double, 1.0, "playback speed factor", "", core::kMinPlaybackSpeed,
-       core::kMaxPlaybackSpeed},
-      {"start_time", ParamType::Double, 0.0, "position to start from, after the first frame's timestamp", "s", 0.0,
-       std::nullopt},
-      {"max_file_mb", ParamType::Int, 64, "largest file accepted (parsing takes about 10x its size in memory)", "MB",
-       1.0, 4096.0},
+      {.key = "file", .type = ParamType::Path,
+       .description = "k4abt offline_processor JSON file; relative paths resolve against the config file's "
+                      "directory, then the data directory",
+       .required = true},
+      {.key = "loop", .type = ParamType::Bool, .default_value = true,
+       .description = "start again after the last frame; otherwise the tracker finishes"},
+      {.key = "speed", .type = ParamType::Double, .default_value = 1.0, .description = "playback speed factor",
+       .min = core::kMinPlaybackSpeed, .max = core::kMaxPlaybackSpeed},
+      {.key = "start_time", .type = ParamType::Double, .default_value = 0.0,
+       .description = "position to start from, after the first frame's timestamp", .unit = "s", .min = 0.0},
+      {.key = "max_file_mb", .type = ParamType::Int, .default_value = 64,
+       .description = "largest file accepted (parsing takes about 10x its size in memory)", .unit = "MB", .min = 1.0,
+       .max = 4096.0},
   };
 }
 

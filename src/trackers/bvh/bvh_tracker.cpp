@@ -24,30 +24,37 @@ std::vector<ParamSpec> param_specs() {
   // "auto" plus the ids of the former per-convention tables, still accepted in configs.
   std::vector<std::string> tables = {"auto", "cmu", "mixamo", "common", "k4abt", "optitrack"};
   return {
-      {"file", ParamType::Path, nullptr,
-       "BVH file to play; relative paths resolve against the config file's directory, then the data directory", "",
-       std::nullopt, std::nullopt, {}, true},
-      {"scale", ParamType::Double, 0.0,
-       "metres per file unit; 0 = guess from the figure's height (m, cm, mm, inches, CMU units), else 0.01", "m",
-       0.0, 1000.0},
-      {"loop", ParamType::Bool, true, "start again after the last frame; otherwise the tracker finishes"},
-      {"speed", ParamType::Double, 1.0, "playback speed factor", "", core::kMinPlaybackSpeed,
-       core::kMaxPlaybackSpeed},
-      {"start_time", ParamType::Double, 0.0, "position in the file to start playing from", "s", 0.0, std::nullopt},
-      {"mapping", ParamType::StringMap, json::object(),
-       "BVH joint name -> hub joint name (e.g. {\"LeftWrist\" = \"HAND_L\"}, or \"NONE\" to ignore a joint); "
-       "overrides the naming table"},
-      {"mapping_table", ParamType::String, "auto",
-       "joint naming: auto reads any convention (CMU, Mixamo, HumanIK, Biovision, Biped, Blender, Unity, Unreal, "
-       "Xsens, SMPL, Daz, ...) from names and hierarchy; the former table ids are accepted and mean auto",
-       "", std::nullopt, std::nullopt, tables},
-      {"rest_pose", ParamType::String, "auto",
-       "reference for T-pose correction: auto = the file's zero pose when it is a standing figure (T- or A-pose, "
-       "any facing), else its most T-pose-like frame; zero = always the zero pose; first-frame = frame 0",
-       "", std::nullopt, std::nullopt, {"auto", "zero", "first-frame"}},
-      {"up_axis", ParamType::String, "y", "the file's up axis (right-handed)", "", std::nullopt, std::nullopt,
-       {"y", "z"}},
-      {"skeleton_id", ParamType::Int, 0, "source body id of the played skeleton", "", 0.0, 4294967295.0},
+      {.key = "file", .type = ParamType::Path,
+       .description = "BVH file to play; relative paths resolve against the config file's directory, then the "
+                      "data directory",
+       .required = true},
+      {.key = "scale", .type = ParamType::Double, .default_value = 0.0,
+       .description = "metres per file unit; 0 = guess from the figure's height (m, cm, mm, inches, CMU units), "
+                      "else 0.01",
+       .unit = "m", .min = 0.0, .max = 1000.0},
+      {.key = "loop", .type = ParamType::Bool, .default_value = true,
+       .description = "start again after the last frame; otherwise the tracker finishes"},
+      {.key = "speed", .type = ParamType::Double, .default_value = 1.0, .description = "playback speed factor",
+       .min = core::kMinPlaybackSpeed, .max = core::kMaxPlaybackSpeed},
+      {.key = "start_time", .type = ParamType::Double, .default_value = 0.0,
+       .description = "position in the file to start playing from", .unit = "s", .min = 0.0},
+      {.key = "mapping", .type = ParamType::StringMap, .default_value = json::object(),
+       .description = "BVH joint name -> hub joint name (e.g. {\"LeftWrist\" = \"HAND_L\"}, or \"NONE\" to ignore a "
+                      "joint); overrides the naming table"},
+      {.key = "mapping_table", .type = ParamType::String, .default_value = "auto",
+       .description = "joint naming: auto reads any convention (CMU, Mixamo, HumanIK, Biovision, Biped, Blender, "
+                      "Unity, Unreal, Xsens, SMPL, Daz, ...) from names and hierarchy; the former table ids are "
+                      "accepted and mean auto",
+       .choices = tables},
+      {.key = "rest_pose", .type = ParamType::String, .default_value = "auto",
+       .description = "reference for T-pose correction: auto = the file's zero pose when it is a standing figure "
+                      "(T- or A-pose, any facing), else its most T-pose-like frame; zero = always the zero pose; "
+                      "first-frame = frame 0",
+       .choices = {"auto", "zero", "first-frame"}},
+      {.key = "up_axis", .type = ParamType::String, .default_value = "y",
+       .description = "the file's up axis (right-handed)", .choices = {"y", "z"}},
+      {.key = "skeleton_id", .type = ParamType::Int, .default_value = 0,
+       .description = "source body id of the played skeleton", .min = 0.0, .max = 4294967295.0},
   };
 }
 
