@@ -146,6 +146,7 @@ bool EventLoop::run_once(std::int64_t until_ns) {
     Entry& e = *entries_[i];
     if (e.deadline <= now) {
       e.source->on_deadline(now);
+      ready_in_pass_ = dispatched_in_pass_ = 1;
       after_call(e);
       fired = true;
     }
@@ -167,14 +168,21 @@ bool EventLoop::run_once(std::int64_t until_ns) {
   if (pending_.load(std::memory_order_acquire)) apply_pending();
 
   bool waker_ready = false;
+  ready_in_pass_ = static_cast<std::size_t>(n);
+  dispatched_in_pass_ = 0;
   for (int i = 0; i < n; ++i) {
     auto* reg = static_cast<Registration*>(events[i].data.ptr);
     if (!reg) {
       waker_ready = true;
+      --ready_in_pass_;
       continue;
     }
-    if (!reg->live) continue;
+    if (!reg->live) {
+      --ready_in_pass_;
+      continue;
+    }
     reg->entry->source->on_readable(reg->fd, now_ns());
+    ++dispatched_in_pass_;
     after_call(*reg->entry);
   }
   if (sleeping) notified = waker_.end_sleep(waker_ready);

@@ -74,6 +74,12 @@ class EventLoop {
   // ESHUTDOWN, detach() returns at once.
   void close();
 
+  // Loop thread, inside after_dispatch: how many descriptors this pass found readable and
+  // how many of them have been dispatched (1-based); 1 and 1 after a deadline. Lets the
+  // caller batch work (sends) over a pass in which many sources were readable at once.
+  std::size_t ready_in_pass() const { return ready_in_pass_; }
+  std::size_t dispatched_in_pass() const { return dispatched_in_pass_; }
+
   std::size_t sources() const { return source_count_.load(std::memory_order_relaxed); }
   // Passes that waited in epoll and passes whose wait ended on readiness (wake-ups).
   std::uint64_t wakeups() const { return wakeups_.load(std::memory_order_relaxed); }
@@ -102,6 +108,7 @@ class EventLoop {
   // the pass ends, since that pass's events may still point at their registrations.
   std::vector<std::unique_ptr<Entry>> entries_, graveyard_;
   std::function<void()> after_dispatch_;
+  std::size_t ready_in_pass_ = 1, dispatched_in_pass_ = 1;
 
   std::mutex mutex_;  // guards the pending lists and closed_
   std::condition_variable acked_;

@@ -24,6 +24,7 @@ namespace {
 // Names the calling thread for top -H, perf and /proc (at most 15 characters).
 void name_thread(const std::string& name) { ::pthread_setname_np(::pthread_self(), name.substr(0, 15).c_str()); }
 
+constexpr std::size_t kFlushEverySources = 8;          // see hub_loop
 constexpr std::int64_t kMaxIdleWaitNs = 250'000'000;   // housekeeping (rates) while idle
 constexpr std::int64_t kRateWindowNs = 1'000'000'000;  // frame-rate averaging window
 
@@ -629,7 +630,7 @@ void Hub::emit(const core::HubEvent& e) {
   if (event_observer_) event_observer_(e);
 }
 
-bool Hub::drain_rings() {
+bool Hub::drain_rings(bool flush) {
   bool busy = false;
   for (auto& sp : hub_slots_) {
     TrackerSlot& slot = *sp;
@@ -645,7 +646,7 @@ bool Hub::drain_rings() {
       busy = true;
     }
   }
-  flush_outputs();
+  if (flush) flush_outputs();
   return busy;
 }
 
@@ -671,7 +672,15 @@ void Hub::hub_loop(std::stop_token st) {
   // serves the next socket: one wake-up per burst, and no skeleton waits for the others.
   if (serves_network) {
     net_loop_.claim_thread();
-    net_loop_.set_after_dispatch([this] { drained_in_loop_ |= drain_rings(); });
+    // What a socket brought is sent right after it, unless many sockets were readable at
+    // once: then every kFlushEverySources of them share one sendmmsg (100 ports readable
+    // together: 13 sends instead of 100, and the first datagram waits for 8 sockets' work
+    // at most, not the whole pass).
+    net_loop_.set_after_dispatch([this] {
+      const std::size_t ready = net_loop_.ready_in_pass(), done = net_loop_.dispatched_in_pass();
+      const bool flush = ready <= kFlushEverySources || done % kFlushEverySources == 0 || done >= ready;
+      drained_in_loop_ |= drain_rings(flush);
+    });
   }
   while (!st.stop_requested()) {
     if (commands_pending_.load(std::memory_order_acquire)) run_commands();
@@ -707,7 +716,10 @@ void Hub::hub_loop(std::stop_token st) {
     }
 
     // Sleeps in the network loop (sockets, source timers and the waker) or on the waker.
-    if (serves_network) net_loop_.run_once(more ? now : next);
+    if (serves_network) {
+      net_loop_.run_once(more ? now : next);
+      flush_outputs();
+    }
     else if (!busy) waker_.wait_for(std::chrono::nanoseconds(std::max<std::int64_t>(next - now, 0)));
   }
   if (serves_network) net_loop_.close();

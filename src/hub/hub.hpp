@@ -154,9 +154,9 @@ class Hub {
   using Command = std::function<void()>;
 
   void hub_loop(std::stop_token st);
-  // Processes what the trackers published (bounded per ring), then flushes the outputs.
-  // True if there was anything.
-  bool drain_rings();
+  // Processes what the trackers published (bounded per ring), then (with `flush`) flushes
+  // the outputs. True if there was anything.
+  bool drain_rings(bool flush = true);
   void flush_outputs();
   void run_commands();
   // Runs `cmd` on the hub thread and waits for it (or runs it here if the hub is stopped).

@@ -11,6 +11,8 @@
 #include <cerrno>
 #include <chrono>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "core/time.hpp"
 
@@ -68,6 +70,23 @@ TEST(EventLoop, ReadableDescriptorIsDispatchedToItsSourceThenAfterDispatchRuns) 
   EXPECT_EQ(b.thread, std::this_thread::get_id());
   EXPECT_EQ(after_at, 0);
   EXPECT_EQ(loop.sources(), 2u);
+}
+
+TEST(EventLoop, AfterDispatchKnowsHowManySourcesThePassFoundReadable) {
+  Waker waker;
+  EventLoop loop(waker);
+  CountingSource a, b;
+  std::vector<std::pair<std::size_t, std::size_t>> seen;  // (ready, dispatched) per call
+  loop.set_after_dispatch([&] { seen.emplace_back(loop.ready_in_pass(), loop.dispatched_in_pass()); });
+  ASSERT_EQ(loop.attach(a, {&a.fd, 1}), 0);
+  ASSERT_EQ(loop.attach(b, {&b.fd, 1}), 0);
+  a.signal();
+  b.signal();
+  const std::int64_t until = now_ns() + seconds_to_ns(10);
+  while (seen.empty() && now_ns() < until) loop.run_once(until);
+  ASSERT_EQ(seen.size(), 2u);  // both readable before the pass: one epoll_wait reports both
+  EXPECT_EQ(seen[0], std::make_pair(std::size_t{2}, std::size_t{1}));
+  EXPECT_EQ(seen[1], std::make_pair(std::size_t{2}, std::size_t{2}));
 }
 
 TEST(EventLoop, SourceDeadlineEndsTheWaitWithoutReadiness) {
