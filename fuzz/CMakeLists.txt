@@ -1,4 +1,5 @@
-# libFuzzer targets, one per network decoder. A project of its own because it must be
+# libFuzzer targets, one per network decoder and file reader, plus the config loader and the
+# control API. A project of its own because it must be
 # built with clang (-fsanitize=fuzzer,address,undefined) while the product builds with
 # g++; it compiles just the pure decoder sources it fuzzes. Run: scripts/fuzz.sh [SECONDS].
 cmake_minimum_required(VERSION 3.20)
@@ -35,3 +36,29 @@ mh_add_fuzzer(fuzz_bvh fuzz_bvh.cpp "${SRC}/trackers/bvh/bvh_parser.cpp" "${SRC}
               "${SRC}/core/bone_agreement.cpp")
 mh_add_fuzzer(fuzz_k4abt_json fuzz_k4abt_json.cpp "${SRC}/trackers/azure_kinect_json/k4abt_json.cpp"
               "${SRC}/trackers/azure_kinect/k4abt_convert.cpp" "${SRC}/core/math.cpp" "${SANITIZE}")
+
+# Readers and handlers that need the project's libraries (the config loader, the control API,
+# takes): the MotionHub tree is built here too, with clang, coverage instrumentation and the
+# same sanitizers, only the libraries these targets link (EXCLUDE_FROM_ALL; no tests, benches).
+add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
+add_link_options(-fsanitize=address,undefined)
+set(MH_BUILD_TESTS OFF CACHE BOOL "" FORCE)
+set(MH_BUILD_BENCH OFF CACHE BOOL "" FORCE)
+add_subdirectory("${CMAKE_CURRENT_SOURCE_DIR}/.." motionhub EXCLUDE_FROM_ALL)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(SQLite3 REQUIRED)
+
+# A user's motionhub.toml: parse + validate with the built-in registry (app/config.cpp).
+mh_add_fuzzer(fuzz_config fuzz_config.cpp "${SRC}/app/config.cpp")
+target_compile_definitions(fuzz_config PRIVATE MH_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../data" MH_VERSION="fuzz")
+target_link_libraries(fuzz_config PRIVATE mh_hub mh_plugins tomlplusplus::tomlplusplus)
+# HTTP requests to the control API, without sockets (server/api.cpp and its pure helpers).
+mh_add_fuzzer(fuzz_api fuzz_api.cpp "${SRC}/server/api.cpp" "${SRC}/server/http_util.cpp" "${SRC}/server/live_feed.cpp")
+target_link_libraries(fuzz_api PRIVATE mh_hub mh_plugins nlohmann_json::nlohmann_json spdlog::spdlog dl)
+# Take files (SQLite) and original MotionHub .mmh recordings (record/).
+mh_add_fuzzer(fuzz_take fuzz_take.cpp)
+target_link_libraries(fuzz_take PRIVATE mh_record SQLite::SQLite3)
+mh_add_fuzzer(fuzz_legacy_mmh fuzz_legacy_mmh.cpp)
+target_link_libraries(fuzz_legacy_mmh PRIVATE mh_record)

@@ -1,11 +1,19 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (fuzz/, clang) and runs each for SECONDS (default 60).
 # Fails on the first finding; the crashing input is left in build-fuzz/.
+# Targets: all ten, or the ones named after SECONDS (scripts/fuzz.sh 1200 fuzz_take).
+# Seeds: the committed minimised corpora fuzz/corpus/<target>/ plus test files; see
+# docs/FUZZING.md (also for a long campaign and minimising a corpus).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
+shift || true
+targets=("$@")
+if [[ ${#targets[@]} -eq 0 ]]; then
+  targets=(fuzz_mmh fuzz_natnet fuzz_xsens fuzz_vmc fuzz_bvh fuzz_k4abt_json fuzz_config fuzz_api fuzz_take fuzz_legacy_mmh)
+fi
 cmake -S fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
-cmake --build build-fuzz -j"$(nproc)"
+cmake --build build-fuzz -j"$(nproc)" --target "${targets[@]}"
 
 # Copies the small test files matching the globs into a corpus (big ones would raise
 # libFuzzer's input length and slow every run).
@@ -18,10 +26,11 @@ seed_small() {
   return 0
 }
 
-for target in fuzz_mmh fuzz_natnet fuzz_xsens fuzz_vmc fuzz_bvh fuzz_k4abt_json; do
+for target in "${targets[@]}"; do
   corpus="build-fuzz/corpus/$target"
   mkdir -p "$corpus"
   extra=()
+  if [[ -d fuzz/corpus/$target ]]; then cp fuzz/corpus/"$target"/* "$corpus/" 2>/dev/null || true; fi
   case $target in
     fuzz_natnet)
       # The real captures, prefixed with a version selector byte.
@@ -39,6 +48,13 @@ for target in fuzz_mmh fuzz_natnet fuzz_xsens fuzz_vmc fuzz_bvh fuzz_k4abt_json;
     fuzz_k4abt_json)
       seed_small "$corpus" tests/data/azure_kinect/*.json tests/data/azure_kinect/bad/*.json
       extra=(-max_len=16384)
+      ;;
+    fuzz_config | fuzz_api | fuzz_legacy_mmh)
+      extra=(-max_len=16384)
+      ;;
+    fuzz_take)
+      # Whole take files (the seed is 10 KB with 512-byte pages) as well as row recipes.
+      extra=(-max_len=32768)
       ;;
   esac
   echo "fuzz: $target for ${seconds}s"

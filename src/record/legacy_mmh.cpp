@@ -15,6 +15,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/sanitize.hpp"
 #include "record/take_reader.hpp"
 
 namespace mh::record {
@@ -241,7 +242,13 @@ LegacyTake parse_legacy_mmh(std::string_view xml, const std::string& source, cor
         if (c < 0 || c > 3 || c != std::floor(c)) p.fail("confidence must be 0-3");
         skel->joints[static_cast<std::size_t>(joint)].confidence = static_cast<core::Confidence>(static_cast<int>(c));
       } else if (depth == 6) {
-        const double v = number(p, text, std::string(stack[4]) + "." + std::string(stack[5]));
+        const std::string what = std::string(stack[4]) + "." + std::string(stack[5]);
+        const double v = number(p, text, what);
+        // Finite as a double is not enough: 1e300 becomes an infinite float, and rotation
+        // components beyond ~1e18 overflow the float norm (a NaN rotation).
+        if (stack[4] == "position" && !(std::abs(v) <= core::kMaxAbsPositionM))
+          p.fail(what + ": out of range (at most 10 km)");
+        if (stack[4] == "rotation" && !(std::abs(v) <= 1e6)) p.fail(what + ": out of range (a quaternion component)");
         const char axis = stack[5][0];
         const int i = axis == 'x' ? 0 : axis == 'y' ? 1 : axis == 'z' ? 2 : 3;
         if (stack[4] == "position") pos[i] = v;

@@ -39,6 +39,23 @@ sql::Db open_take_db(const std::string& path) {
   }
 }
 
+// Seconds from `start` to `t` (recorded nanoseconds). In double when the int64 difference
+// would overflow: a corrupted take can hold any values there.
+double seconds_between(std::int64_t start, std::int64_t t) {
+  std::int64_t d = 0;
+  if (__builtin_sub_overflow(t, start, &d)) return (static_cast<double>(t) - static_cast<double>(start)) * 1e-9;
+  return static_cast<double>(d) * 1e-9;
+}
+
+// start + seconds, saturated at the int64 range (the bounds of a time range query).
+std::int64_t add_seconds(std::int64_t start, double seconds) {
+  const double ns = seconds * 1e9;
+  if (!(ns < 9.2e18)) return INT64_MAX;
+  std::int64_t r = 0;
+  if (__builtin_add_overflow(start, static_cast<std::int64_t>(ns), &r)) return INT64_MAX;
+  return r;
+}
+
 nlohmann::json parse_json(const std::string& s) {
   auto j = nlohmann::json::parse(s, nullptr, false);
   return j.is_discarded() ? nlohmann::json::object() : j;
@@ -52,8 +69,12 @@ std::string TakeInfo::recovery_note() const {
   std::snprintf(buf, sizeof buf, "%.3f s", last_frame_s);
   std::string note = !error.empty() ? "stopped by an error (" + error + "), last frame at " + buf
                                     : std::string("recovered after an unclean stop, last frame at ") + buf;
-  if (start_wall_ns > 0 && frames > 0)
-    note += " (" + iso_time(start_wall_ns + static_cast<std::int64_t>(last_frame_s * 1e9)) + ")";
+  // The wall time of the last frame; left out when a corrupted take puts it beyond int64 ns.
+  const double last_ns = last_frame_s * 1e9;
+  std::int64_t last_wall_ns = 0;
+  if (start_wall_ns > 0 && frames > 0 && std::abs(last_ns) < 9.2e18 &&
+      !__builtin_add_overflow(start_wall_ns, static_cast<std::int64_t>(last_ns), &last_wall_ns))
+    note += " (" + iso_time(last_wall_ns) + ")";
   return note;
 }
 
@@ -117,8 +138,8 @@ TakeInfo read_take_info(const std::string& path) {
       m.kind = s.col_int(0) == 0 ? FrameKind::Raw : FrameKind::Output;
       m.tracker_id = static_cast<core::TrackerId>(s.col_int(1));
       m.frames = static_cast<std::uint64_t>(s.col_int(2));
-      m.first_s = (s.col_int(3) - info.start_steady_ns) * 1e-9;
-      m.last_s = (s.col_int(4) - info.start_steady_ns) * 1e-9;
+      m.first_s = seconds_between(info.start_steady_ns, s.col_int(3));
+      m.last_s = seconds_between(info.start_steady_ns, s.col_int(4));
       first = std::min(first, m.first_s);
       last = std::max(last, m.last_s);
       info.frames += m.frames;
@@ -157,8 +178,8 @@ Stream read_stream(const std::string& path, FrameKind kind, core::TrackerId trac
   out.tracker_id = tracker_id;
   try {
     const std::int64_t start = db.query_int("SELECT start_steady_ns FROM takes WHERE id=1");
-    const std::int64_t lo = range_start_s >= 0 ? start + core::seconds_to_ns(range_start_s) : INT64_MIN;
-    const std::int64_t hi = range_end_s >= 0 ? start + core::seconds_to_ns(range_end_s) : INT64_MAX;
+    const std::int64_t lo = range_start_s >= 0 ? add_seconds(start, range_start_s) : INT64_MIN;
+    const std::int64_t hi = range_end_s >= 0 ? add_seconds(start, range_end_s) : INT64_MAX;
     sql::Stmt st(db,
                  "SELECT f.id, f.sequence, f.source_time_ns, f.receive_time_ns, s.slot, s.skeleton_id, s.source_id, "
                  "s.posture, s.joints FROM frames f LEFT JOIN skeletons s ON s.frame_id = f.id "
@@ -173,7 +194,7 @@ Stream read_stream(const std::string& path, FrameKind kind, core::TrackerId trac
         StreamFrame f;
         f.sequence = static_cast<std::uint64_t>(st.col_int(1));
         f.source_time_ns = st.col_null(2) ? core::kNoTime : st.col_int(2);
-        f.time_s = (st.col_int(3) - start) * 1e-9;
+        f.time_s = seconds_between(start, st.col_int(3));
         f.first_skeleton = static_cast<std::uint32_t>(out.skeletons.size());
         out.frames.push_back(f);
       }

@@ -129,3 +129,28 @@ TEST(LegacyMmh, DeepNestingAndGarbageNeverCrash) {
     }
   }
 }
+
+// Found by fuzz_legacy_mmh: a value finite as a double but not as a float (1e300) became an
+// infinite position, and a huge rotation component a NaN rotation, both handed to playback.
+// They are refused with the line, like any other bad number.
+TEST(LegacyMmh, ValuesBeyondTheFloatRangeAreRefusedNotMadeInfinite) {
+  const std::string good = mmh_text(1, 1);
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    const auto at = s.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return s.replace(at, from.size(), to);
+  };
+  auto error_of = [](const std::string& text) {
+    try {
+      record::parse_legacy_mmh(text, "bad.mmh");
+    } catch (const record::TakeError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error_of(replaced("<y>1</y>", "<y>1e300</y>")), "bad.mmh:7: position.y: out of range (at most 10 km)");
+  EXPECT_EQ(error_of(replaced("<w>0.707107</w>", "<w>1e30</w>")),
+            "bad.mmh:14: rotation.w: out of range (a quaternion component)");
+  EXPECT_EQ(error_of(good), "no error");
+}

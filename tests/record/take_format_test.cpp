@@ -117,3 +117,41 @@ TEST(TakeReader, RejectsFilesThatAreNotTakes) {
   EXPECT_THROW(record::read_take_info(p.string()), record::TakeError);
   EXPECT_THROW(record::read_take_info((dir.path / "missing").string()), record::TakeError);
 }
+
+// Found by fuzz_take: a corrupted take whose start time and frame times are far apart (here
+// INT64_MIN against the recorded receive times) overflowed the int64 difference (undefined
+// behaviour; in practice a huge negative time). The difference is now taken in double.
+TEST(TakeReader, TimesOfACorruptedTakeBeyondTheInt64RangeStayFiniteAndOrdered) {
+  mh::testing::TempDir dir;
+  const auto path = mh::testing::write_take(dir.path, 1, 30, 1.0);
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "UPDATE takes SET start_steady_ns = -9223372036854775807 - 1", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+
+  const auto info = record::read_take_info(path.string());
+  ASSERT_EQ(info.streams.size(), 1u);
+  // 1e9 ns (the first frame) - INT64_MIN ns: about 9.22e9 s after the start, not before it.
+  EXPECT_GT(info.streams[0].first_s, 9.2e9);
+  EXPECT_GE(info.streams[0].last_s, info.streams[0].first_s);
+  const auto s = record::read_stream(path.string(), record::FrameKind::Raw, 1);
+  ASSERT_EQ(s.frames.size(), 30u);
+  EXPECT_GT(s.frames.front().time_s, 9.2e9);
+  EXPECT_GE(s.frames.back().time_s, s.frames.front().time_s);
+  // A time range from such a start saturates instead of overflowing: nothing lies in it.
+  EXPECT_TRUE(record::read_stream(path.string(), record::FrameKind::Raw, 1, 0.0, 1.0).frames.empty());
+}
+
+// Found by fuzz_take: the recovery note's wall time of the last frame converted
+// last_frame_s * 1e9 to int64 even beyond its range (undefined behaviour) for a corrupted
+// take; the wall time is now left out then, the note itself stays.
+TEST(TakeReader, RecoveryNoteOfACorruptedTakeLeavesOutAWallTimeBeyondInt64) {
+  record::TakeInfo info;
+  info.start_wall_ns = 1'700'000'000'000'000'000;
+  info.frames = 3;
+  info.last_frame_s = 1e10;  // 1e19 ns
+  EXPECT_EQ(info.recovery_note(), "recovered after an unclean stop, last frame at 10000000000.000 s");
+  info.last_frame_s = 2.5;
+  EXPECT_NE(info.recovery_note().find("last frame at 2.500 s (20"), std::string::npos) << info.recovery_note();
+}
