@@ -16,6 +16,7 @@
 #include "net/mmh_test_util.hpp"
 #include "support/capture_output.hpp"
 #include "support/udp_loopback.hpp"
+#include "support/wait.hpp"
 
 void mh_register_tracker_mmh_osc(mh::core::Registry& r);
 
@@ -81,7 +82,8 @@ TEST_P(HubNetwork, ASenderFrameComesOutWholeAndTheLatencyCountsToTheSend) {
       EXPECT_LE(f.sequence, 4u);
     }
   }
-  EXPECT_GE(hub_->frames_processed(), 5u);
+  // Counted after the outputs have the frame and the send is flushed: awaited, not raced.
+  EXPECT_TRUE(testing::wait_until([&] { return hub_->frames_processed() >= 5 && hub_->latency().count() >= 5; }));
   EXPECT_GT(hub_->latency().percentile(0.5), 0);
   EXPECT_EQ(hub_->status()["trackers"][0]["malformed"], 0);
 }
