@@ -99,6 +99,7 @@
 
 #include "../bench_skeleton.hpp"
 #include "net/mmh_protocol.hpp"
+#include "support/free_port.hpp"
 #include "support/hub_process.hpp"
 
 namespace {
@@ -181,17 +182,7 @@ std::vector<std::uint16_t> free_udp_ports(int n) {
   return ports;
 }
 
-std::uint16_t free_tcp_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
+std::uint16_t free_tcp_port() { return static_cast<std::uint16_t>(testing::free_port(SOCK_STREAM)); }
 
 sockaddr_in loopback(std::uint16_t port) {
   sockaddr_in a{};

@@ -17,25 +17,13 @@
 #include <utility>
 #include <vector>
 
+#include "support/free_port.hpp"
 #include "support/hub_process.hpp"
 
 namespace mh::testing {
 
 using nlohmann::json;
 using namespace std::chrono_literals;
-
-// A loopback port nothing is bound to right now (SOCK_STREAM: TCP, SOCK_DGRAM: UDP).
-inline int free_port(int type = SOCK_STREAM) {
-  const int fd = ::socket(AF_INET, type, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
 
 // A minimal HTTP/1.1 client (Connection: close). Returns status and parsed JSON body;
 // status 0 when the hub does not answer.

@@ -14,6 +14,7 @@
 #include "core/spsc_ring.hpp"
 #include "net/mmh_test_util.hpp"
 #include "outputs/mmh_osc/mmh_osc_output.hpp"
+#include "support/loop_served_tracker.hpp"
 #include "support/tracker_harness.hpp"
 #include "support/udp_loopback.hpp"
 
@@ -94,25 +95,8 @@ TEST(MmhOscTracker, GroupsBackToBackDatagramsOfOneSenderFrame) {
 TEST(MmhOscTracker, IdleTrackerOnAnEventLoopCausesNoWakeUps) {
   auto tracker = make_tracker({});
   Sender tx(port_of(*tracker));
-  core::Waker waker;
-  core::EventLoop loop(waker);
-  core::SpscRing<core::Frame> ring(16);
-  core::TrackerStats stats;
   std::atomic<std::size_t> received{0};
-  loop.set_after_dispatch([&] {
-    for (; ring.front(); ring.pop()) ++received;
-  });
-  std::atomic<bool> loop_stop{false};
-  std::jthread loop_thread([&] {
-    while (!loop_stop.load()) loop.run_once(core::kNoDeadline);
-    loop.close();
-  });
-  auto log = std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
-  std::jthread tracker_thread([&](std::stop_token st) {
-    core::TrackerContext ctx(1, st, ring, waker, stats, log);
-    ctx.set_event_loop(&loop, true);
-    tracker->run(ctx);
-  });
+  testing::LoopServedTracker served(*tracker, [&](const core::Frame&) { ++received; }, 16);
   // Datagrams until one comes through (the source is attached and served from the loop),
   // then every one sent is in: nothing is left to wake the loop.
   std::size_t sent = 0;
@@ -123,18 +107,13 @@ TEST(MmhOscTracker, IdleTrackerOnAnEventLoopCausesNoWakeUps) {
   }
   while (received.load() < sent && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
   ASSERT_EQ(received.load(), sent);
-  const std::uint64_t before = loop.wakeups();
+  const std::uint64_t before = served.loop().wakeups();
   std::this_thread::sleep_for(300ms);  // the old receive loop woke every 100 ms here
-  EXPECT_EQ(loop.wakeups(), before);
+  EXPECT_EQ(served.loop().wakeups(), before);
 
-  const auto t0 = std::chrono::steady_clock::now();
-  tracker_thread.request_stop();
-  tracker_thread.join();
-  EXPECT_LT(std::chrono::steady_clock::now() - t0, 200ms);
-  loop_stop = true;
-  waker.notify();
-  loop_thread.join();
-  EXPECT_EQ(stats.malformed.load(), 0u);
+  EXPECT_LT(served.stop_tracker(), 200ms);
+  served.stop();
+  EXPECT_EQ(served.stats().malformed.load(), 0u);
 }
 
 TEST(MmhOscTracker, SendingTrackersAreSeparateFramesAndGapsAreCountedPerSender) {

@@ -18,6 +18,7 @@
 #include "core/event_loop.hpp"
 #include "core/registry.hpp"
 #include "core/spsc_ring.hpp"
+#include "support/loop_served_tracker.hpp"
 #include "support/tracker_harness.hpp"
 #include "support/udp_loopback.hpp"
 #include "trackers/natnet/natnet_encoder.hpp"
@@ -367,26 +368,13 @@ TEST(NatNetTracker, ServedFromAnEventLoopThreadItConnectsGetsTheModelAndStreams)
   auto* raw = static_cast<NatNetTracker*>(tracker.get());
   const auto port = data_port(*tracker);
 
-  core::Waker waker;
-  core::EventLoop loop(waker);
-  core::SpscRing<core::Frame> ring(64);
-  core::TrackerStats stats;
   std::vector<std::uint32_t> sequences;  // loop thread until it is joined
   std::atomic<std::size_t> received{0};
-  loop.set_after_dispatch([&] {
-    for (; const core::Frame* f = ring.front(); ring.pop()) sequences.push_back(f->sequence), ++received;
+  testing::LoopServedTracker served(*tracker, [&](const core::Frame& f) {
+    sequences.push_back(f.sequence);
+    ++received;
   });
-  std::atomic<bool> loop_stop{false};
-  std::jthread loop_thread([&] {
-    while (!loop_stop.load()) loop.run_once(core::kNoDeadline);
-    loop.close();
-  });
-  auto log = std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
-  std::jthread tracker_thread([&](std::stop_token st) {
-    core::TrackerContext ctx(1, st, ring, waker, stats, log);
-    ctx.set_event_loop(&loop, true);
-    raw->run(ctx);
-  });
+  core::EventLoop& loop = served.loop();
 
   ASSERT_TRUE(await([&] { return raw->info()["model_received"].get<bool>(); }));
   EXPECT_EQ(loop.sources(), 1u);  // one source: the data and the command socket
@@ -394,18 +382,13 @@ TEST(NatNetTracker, ServedFromAnEventLoopThreadItConnectsGetsTheModelAndStreams)
   for (int k = 0; k < 5; ++k) motive.send_frame(*people.frame(k, BoneCoordinates::Local, UpAxis::Y, 1), port);
   ASSERT_TRUE(await([&] { return received.load() == 5; }));
 
-  const auto t0 = std::chrono::steady_clock::now();
-  tracker_thread.request_stop();
-  tracker_thread.join();
-  EXPECT_LT(std::chrono::steady_clock::now() - t0, 500ms);
+  EXPECT_LT(served.stop_tracker(), 500ms);
   EXPECT_EQ(loop.sources(), 0u);
-  loop_stop = true;
-  waker.notify();
-  loop_thread.join();
+  served.stop();
   EXPECT_EQ(sequences, (std::vector<std::uint32_t>{1000, 1001, 1002, 1003, 1004}));
-  EXPECT_EQ(stats.frames.load(), 5u);
-  EXPECT_EQ(stats.malformed.load(), 0u);
-  EXPECT_TRUE(stats.last_error.get().empty()) << stats.last_error.get();
+  EXPECT_EQ(served.stats().frames.load(), 5u);
+  EXPECT_EQ(served.stats().malformed.load(), 0u);
+  EXPECT_TRUE(served.stats().last_error.get().empty()) << served.stats().last_error.get();
 }
 
 // The command channel's timers, now run from the receive loop's wait(): connect retried
