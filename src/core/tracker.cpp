@@ -27,23 +27,6 @@ std::string_view name(TrackerState s) {
   return "?";
 }
 
-AccuracyProfile AccuracyProfile::uniform(float position, float rotation) {
-  AccuracyProfile a;
-  a.position.fill(position);
-  a.rotation.fill(rotation);
-  return a;
-}
-
-AccuracyProfile& AccuracyProfile::set_position(std::initializer_list<Joint> joints, float weight) {
-  for (Joint j : joints) position[index(j)] = weight;
-  return *this;
-}
-
-AccuracyProfile& AccuracyProfile::set_rotation(std::initializer_list<Joint> joints, float weight) {
-  for (Joint j : joints) rotation[index(j)] = weight;
-  return *this;
-}
-
 namespace {
 // A float weight as the double it was written as (0.6f prints 0.6, not 0.6000000238...).
 double written(float v) { return std::strtod(fmt::format("{}", v).c_str(), nullptr); }

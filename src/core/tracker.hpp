@@ -171,11 +171,24 @@ struct AccuracyProfile {
   std::array<float, kJointCount> position;
   std::array<float, kJointCount> rotation;
 
-  static AccuracyProfile uniform(float position, float rotation);
+  // Inline, so a tracker's conversion code can declare its profile without linking the
+  // rest of core (the fuzz targets build those files alone).
+  static AccuracyProfile uniform(float position, float rotation) {
+    AccuracyProfile a;
+    a.position.fill(position);
+    a.rotation.fill(rotation);
+    return a;
+  }
   // The weight a type without a declared profile gets: 1 everywhere.
   static AccuracyProfile neutral() { return uniform(1.0f, 1.0f); }
-  AccuracyProfile& set_position(std::initializer_list<Joint> joints, float weight);
-  AccuracyProfile& set_rotation(std::initializer_list<Joint> joints, float weight);
+  AccuracyProfile& set_position(std::initializer_list<Joint> joints, float weight) {
+    for (Joint j : joints) position[index(j)] = weight;
+    return *this;
+  }
+  AccuracyProfile& set_rotation(std::initializer_list<Joint> joints, float weight) {
+    for (Joint j : joints) rotation[index(j)] = weight;
+    return *this;
+  }
   // {"position": {"default": w, "HAND_L": w2, ...}, "rotation": {...}}: the most common
   // weight as `default` plus every joint that differs (the form of a fusion group's
   // accuracy tables, so it can be copied into a config and edited).
